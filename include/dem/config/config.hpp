@@ -1,0 +1,81 @@
+#pragma once
+/// The run configuration: every SPEC Decision is a named key with its default, type, valid range
+/// and documentation in ONE table (src/config/schema.cpp). A TOML file and `--set key=value`
+/// overrides are checked against that table: an unknown key, a wrong type or an out-of-range value
+/// raises InputError naming the key and the valid range.
+///
+/// `dem_triaxial --print-config` writes the defaults as TOML (drivers/configs/defaults.toml is
+/// that output; a test keeps them identical).
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace dem {
+
+using Table2D = std::vector<std::vector<double>>;  ///< rows of numbers, e.g. a PSD [[d_mm, pct], ...]
+using ConfigValue = std::variant<bool, long, double, std::string, std::vector<double>, Table2D>;
+
+enum class ValueKind { Bool, Int, Real, String, RealList, Table };
+
+/// One key of the schema.
+struct ConfigKey {
+  std::string key;        ///< dotted name, e.g. "shear.b"
+  ValueKind kind = ValueKind::Real;
+  ConfigValue def;        ///< default
+  std::string doc;        ///< meaning, unit and source (SPEC section / paper equation)
+  double min = -1e300;    ///< valid range for numbers (and every element of lists/tables)
+  double max = 1e300;
+  bool min_exclusive = false;
+  bool max_exclusive = false;
+  std::vector<std::string> choices;  ///< allowed strings (empty: any)
+  int list_len = -1;                 ///< required list length (-1: any, >= 1)
+  int table_cols = -1;               ///< required columns per table row
+  /// Extra check; returns an error text (empty when fine).
+  std::function<std::string(const ConfigValue&)> check;
+};
+
+/// The schema: every key the solver knows, in a fixed order (also the order of --print-config).
+const std::vector<ConfigKey>& config_schema();
+
+class Config {
+ public:
+  /// All defaults.
+  Config();
+
+  /// Read a TOML file on top of the defaults. Throws InputError (file, key, range).
+  static Config from_file(const std::string& path);
+  /// Parse TOML text on top of the defaults (used by from_file, tests and the fuzzer).
+  static Config from_string(const std::string& toml_text, const std::string& origin = "<string>");
+
+  /// Apply one override "section.key=value" (value in TOML syntax; bare words are strings).
+  void set_override(const std::string& assignment);
+  /// Set a value programmatically (checked like a file value).
+  void set(const std::string& key, const ConfigValue& v, const std::string& origin = "<code>");
+
+  bool get_bool(const std::string& key) const;
+  long get_int(const std::string& key) const;
+  double get_real(const std::string& key) const;  ///< also accepts Int values
+  const std::string& get_string(const std::string& key) const;
+  const std::vector<double>& get_list(const std::string& key) const;
+  const Table2D& get_table(const std::string& key) const;
+
+  /// Cross-key consistency checks (box vs particle size, stage settings, ...). Throws InputError.
+  void validate() const;
+
+  /// The whole configuration as TOML (all keys, current values), with docs as comments if asked.
+  std::string to_toml(bool with_docs = false) const;
+  /// Keys whose value differs from the default, as "key = value" lines.
+  std::string non_defaults() const;
+
+ private:
+  const ConfigValue& raw(const std::string& key) const;
+  std::map<std::string, ConfigValue> values_;
+};
+
+/// Render one value in TOML syntax.
+std::string to_toml_value(const ConfigValue& v);
+
+}  // namespace dem

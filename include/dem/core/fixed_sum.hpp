@@ -1,0 +1,53 @@
+#pragma once
+/// Exact, order-independent summation of doubles (ARCHITECTURE principle 9, issue 3 item 5).
+///
+/// Each term is converted to a 128-bit fixed-point integer with 2^-64 resolution (range
+/// ±9.2e18), so that sums are associative and the result does not depend on how the terms are
+/// split across ranks or in which order they are added. The conversion truncates each term to
+/// 5.4e-20 in absolute terms, far below double resolution for the quantities summed here
+/// (forces ~1e-6..1e3 N, stiffnesses ~1e2..1e9 N/m, stress-tensor terms, fabric terms).
+#include <cmath>
+#include <cstdint>
+
+#include "dem/core/error.hpp"
+
+namespace dem {
+
+__extension__ typedef __int128 Int128;  ///< GCC/Clang 128-bit integer
+
+class FixedSum {
+ public:
+  using Int = Int128;
+  static constexpr int kFracBits = 64;
+
+  FixedSum() = default;
+  explicit FixedSum(double x) { add(x); }
+
+  /// Add one term. Throws NumericalError when the term is not finite or too large.
+  void add(double x) {
+    if (!std::isfinite(x) || std::fabs(x) >= 9.0e18) {
+      throw NumericalError("FixedSum: term " + std::to_string(x) + " is not finite or exceeds 9e18");
+    }
+    acc_ += static_cast<Int>(std::ldexp(x, kFracBits));
+  }
+  void add(const FixedSum& o) { acc_ += o.acc_; }
+  FixedSum& operator+=(double x) { add(x); return *this; }
+  FixedSum& operator+=(const FixedSum& o) { acc_ += o.acc_; return *this; }
+
+  /// The sum rounded to double (deterministic: depends only on the exact integer sum).
+  double value() const {
+    // Split so that the conversion of each half is exact before the final rounding.
+    const Int hi = acc_ >> 64;
+    const std::uint64_t lo = static_cast<std::uint64_t>(acc_);
+    return static_cast<double>(static_cast<std::int64_t>(hi)) +
+           std::ldexp(static_cast<double>(lo), -kFracBits);
+  }
+  Int raw() const { return acc_; }
+  static FixedSum from_raw(Int r) { FixedSum s; s.acc_ = r; return s; }
+  bool operator==(const FixedSum& o) const { return acc_ == o.acc_; }
+
+ private:
+  Int acc_ = 0;
+};
+
+}  // namespace dem

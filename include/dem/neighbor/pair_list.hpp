@@ -1,0 +1,85 @@
+#pragma once
+/// Verlet pair list with contact history stored beside the pairs (no hash look-up in the hot
+/// loop), the per-particle gather order, and the skin monitor.
+///
+/// A pair is listed once per rank that owns at least one of its particles: owned-owned pairs
+/// once, owned-ghost pairs on both ranks (each computes it from the lower id's side, with
+/// bit-identical inputs, so both get the same bits). Ghost-ghost pairs are never listed.
+#include <cstdint>
+#include <vector>
+
+#include "dem/contact/contact_law.hpp"
+#include "dem/core/types.hpp"
+
+namespace dem {
+
+class ParticleStore;
+
+/// Pairs (i, j) of local indices with id[i] < id[j], their history and last results.
+struct PairList {
+  std::vector<std::int32_t> i, j;
+  std::vector<ContactHistory> hist;
+  std::vector<std::uint8_t> active;  ///< contact active (history valid)
+  // results of the last contact-kernel call (valid where active)
+  std::vector<Vec3> F;    ///< force on j [N]
+  std::vector<Vec3> Ti;   ///< torque on i [N m]
+  std::vector<Vec3> Tj;   ///< torque on j [N m]
+  std::vector<double> Fn; ///< elastic normal force [N]
+  std::vector<double> kn; ///< tangent normal stiffness [N/m]
+
+  std::size_t size() const { return i.size(); }
+  void clear();
+  void resize_results();
+  /// Append (a, b) ordered by global id.
+  void add(std::int32_t a, std::int32_t b, const std::vector<ParticleId>& id) {
+    if (id[a] < id[b]) { i.push_back(a); j.push_back(b); } else { i.push_back(b); j.push_back(a); }
+  }
+};
+
+/// Counters of the last build (benchmarks, tests).
+struct NeighborStats {
+  std::size_t candidates = 0;  ///< distance tests
+  std::size_t pairs = 0;
+  std::size_t n_large = 0;     ///< particles searched from the large-particle level
+  double bin_size = 0;
+};
+
+/// Build every pair with |xi - xj| < Ri + Rj + skin (at least one owned, each once) with a
+/// two-level cell list: bins sized for the small particles (2 R_split + skin); particles with
+/// R > R_split (the rubber among sand, size ratio ~3) search a wider stencil themselves, so the
+/// small particles never scan the large reach. R_split = the largest radius <= 1.5 x median.
+void build_pair_list(const ParticleStore& ps, double skin, PairList& out, NeighborStats* stats = nullptr);
+
+/// Brute-force O(N^2) reference with the same rule (tests).
+void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out);
+
+/// Gather order of every owned particle: its pair entries sorted by partner global id, then its
+/// wall entries in wall order. This fixes the summation order of each particle's force and
+/// torque, so the result does not depend on the decomposition (ARCHITECTURE principle 6).
+struct GatherList {
+  std::vector<std::int32_t> start;  ///< size n_owned + 1
+  /// entry >= 0: pair k = entry >> 1, side = entry & 1 (0: particle is i, 1: particle is j);
+  /// entry < 0: wall contact number -entry - 1.
+  std::vector<std::int32_t> entry;
+};
+
+/// Particle-wall candidates: owned particles within R + skin of a wall at the rebuild.
+struct WallContactList {
+  std::vector<std::int32_t> p;       ///< local particle index
+  std::vector<std::uint8_t> wall;    ///< wall index 0..5
+  std::vector<ContactHistory> hist;
+  std::vector<std::uint8_t> active;
+  std::vector<Vec3> F;   ///< force on the particle [N]
+  std::vector<Vec3> T;   ///< torque on the particle [N m]
+  std::vector<double> Fn, kn;
+  std::size_t size() const { return p.size(); }
+  void clear();
+  void resize_results();
+};
+
+void build_gather_list(const ParticleStore& ps, const PairList& pairs, const WallContactList& walls, GatherList& out);
+
+/// Largest displacement of an owned particle since its x_ref (the last rebuild) [m].
+double max_displacement(const ParticleStore& ps);
+
+}  // namespace dem

@@ -1,0 +1,226 @@
+// The single table of every configuration key: every SPEC Decision is named here with its
+// default, unit, valid range and source. drivers/configs/defaults.toml is generated from it
+// (`dem_triaxial --print-config`); a test keeps the two identical.
+#include <cmath>
+#include <sstream>
+
+#include "dem/config/config.hpp"
+
+namespace dem {
+namespace {
+
+// Sand PSD default (SPEC §1 Decision): diameters uniformly distributed BY NUMBER between
+// 1.02 and 1.90 mm, written as the mass-passing curve it implies, P(d) = (d^4 - a^4)/(b^4 - a^4),
+// tabulated at 12 points (piecewise-linear in between). A pure-sand sample at generation
+// porosity 0.370 in the 80 x 39.1 x 39.1 mm box then holds 43.3k particles (Table 1: 43,693).
+Table2D default_sand_psd() {
+  const double a = 1.02, b = 1.90;
+  Table2D t;
+  for (int k = 0; k <= 11; ++k) {
+    const double d = a + (b - a) * k / 11.0;
+    double p = 100.0 * (std::pow(d, 4) - std::pow(a, 4)) / (std::pow(b, 4) - std::pow(a, 4));
+    p = std::round(p * 1e4) / 1e4;
+    t.push_back({std::round(d * 1e4) / 1e4, p});
+  }
+  return t;
+}
+
+std::string check_psd(const ConfigValue& v) {
+  const auto& t = std::get<Table2D>(v);
+  if (t.size() < 2) return "needs at least two (diameter_mm, percent_passing) points";
+  if (t.front()[1] != 0.0) return "first point must have 0 % passing";
+  if (t.back()[1] != 100.0) return "last point must have 100 % passing";
+  for (size_t i = 1; i < t.size(); ++i) {
+    if (!(t[i][0] > t[i - 1][0])) return "diameters must increase strictly (row " + std::to_string(i + 1) + ")";
+    if (t[i][1] < t[i - 1][1]) return "percent passing must not decrease (row " + std::to_string(i + 1) + ")";
+  }
+  return {};
+}
+
+std::string check_porosity_table(const ConfigValue& v) {
+  const auto& t = std::get<Table2D>(v);
+  if (t.empty()) return "needs at least one [rubber_content_pct, porosity] row";
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (t[i][0] < 0 || t[i][0] >= 100) return "rubber content must be in [0, 100) (row " + std::to_string(i + 1) + ")";
+    if (!(t[i][1] > 0.2 && t[i][1] < 0.9)) return "porosity must be in (0.2, 0.9) (row " + std::to_string(i + 1) + ")";
+    if (i > 0 && !(t[i][0] > t[i - 1][0])) return "rubber contents must increase (row " + std::to_string(i + 1) + ")";
+  }
+  return {};
+}
+
+std::string check_increasing(const ConfigValue& v) {
+  const auto& l = std::get<std::vector<double>>(v);
+  for (size_t i = 1; i < l.size(); ++i)
+    if (!(l[i] > l[i - 1])) return "values must increase (element " + std::to_string(i + 1) + ")";
+  return {};
+}
+
+ConfigKey make(std::string k, ValueKind kind, ConfigValue d, std::string doc) {
+  ConfigKey c;
+  c.key = std::move(k);
+  c.kind = kind;
+  c.def = std::move(d);
+  c.doc = std::move(doc);
+  return c;
+}
+ConfigKey real(std::string k, double d, double mn, double mx, std::string doc, bool mn_ex = false, bool mx_ex = false) {
+  ConfigKey c = make(std::move(k), ValueKind::Real, d, std::move(doc));
+  c.min = mn; c.max = mx; c.min_exclusive = mn_ex; c.max_exclusive = mx_ex;
+  return c;
+}
+ConfigKey integer(std::string k, long d, double mn, double mx, std::string doc) {
+  ConfigKey c = make(std::move(k), ValueKind::Int, d, std::move(doc));
+  c.min = mn; c.max = mx;
+  return c;
+}
+ConfigKey boolean(std::string k, bool d, std::string doc) { return make(std::move(k), ValueKind::Bool, d, std::move(doc)); }
+ConfigKey str(std::string k, std::string d, std::vector<std::string> choices, std::string doc) {
+  ConfigKey c = make(std::move(k), ValueKind::String, std::move(d), std::move(doc));
+  c.choices = std::move(choices);
+  return c;
+}
+ConfigKey list(std::string k, std::vector<double> d, double mn, double mx, int len, std::string doc) {
+  ConfigKey c = make(std::move(k), ValueKind::RealList, std::move(d), std::move(doc));
+  c.min = mn; c.max = mx; c.list_len = len;
+  return c;
+}
+ConfigKey table(std::string k, Table2D d, int cols, double mn, double mx, std::string doc) {
+  ConfigKey c = make(std::move(k), ValueKind::Table, std::move(d), std::move(doc));
+  c.table_cols = cols; c.min = mn; c.max = mx;
+  return c;
+}
+
+// Table 2 of the paper, one block per contact type.
+void add_contact_type(std::vector<ConfigKey>& s, const std::string& t, double E, double kappa, double mu,
+                      double mu_r, const std::string& what) {
+  s.push_back(real("contact." + t + ".E_star", E, 0, 1e13,
+                   what + " effective modulus E* [Pa] (Table 2); kn = E* pi rbar^2 / L (SPEC §2)", true));
+  s.push_back(real("contact." + t + ".kappa", kappa, 0, 1e3, what + " normal/shear stiffness ratio kappa* (Table 2); ks = kn/kappa*", true));
+  s.push_back(real("contact." + t + ".mu", mu, 0, 10, what + " sliding friction coefficient mu (Table 2), used in shearing"));
+  s.push_back(real("contact." + t + ".mu_r", mu_r, 0, 10,
+                   what + " rolling friction coefficient mu_r (Table 2; 0 = no rolling resistance), limit mu_r Rbar Fn (eq 5)"));
+  s.push_back(real("contact." + t + ".beta_n", 0.0, 0, 1,
+                   what + " optional viscous normal dashpot, fraction of critical damping (SPEC §2: off by default)"));
+  s.push_back(real("contact." + t + ".beta_s", 0.0, 0, 1,
+                   what + " optional viscous shear dashpot, fraction of critical damping (off by default)"));
+}
+
+std::vector<ConfigKey> build_schema() {
+  std::vector<ConfigKey> s;
+  // ---- sample (SPEC §1, §5.1)
+  s.push_back(list("sample.box_mm", {80.0, 39.1, 39.1}, 0, 1e4, 3,
+                   "full-size box Lx Ly Lz [mm] (paper §2.2); x = sigma1 (platens), y = sigma2, z = sigma3"));
+  s.back().min_exclusive = true;
+  s.push_back(real("sample.scale", 1.0, 0, 10,
+                   "linear scale of the box for reduced samples (same aspect ratio and PSD; N scales with scale^3)", true));
+  s.push_back(real("sample.rubber_content_pct", 0.0, 0, 100, "rubber content by mass RC = m_rubber/m_total [%] (paper §2.2)", false, true));
+  s.push_back(table("sample.porosity_table", {{0.0, 0.370}, {10.0, 0.374}, {30.0, 0.483}}, 2, 0, 100,
+                    "generation porosity of the nominal box vs RC, rows [RC_pct, n], linear in between, constant outside. "
+                    "Decision (SPEC §1): back-computed from Table 1's particle counts (43,693 / 34,909+299 / 18,995+631) "
+                    "with the default PSDs; it fixes the particle counts"));
+  s.back().check = check_porosity_table;
+  s.push_back(table("sample.sand_psd", default_sand_psd(), 2, 0, 1e3,
+                    "sand PSD, rows [diameter_mm, percent_passing_by_mass], piecewise linear. Decision (SPEC §1): "
+                    "number-uniform 1.02-1.90 mm (scaled sand, 'mass scaling' of the paper)"));
+  s.back().check = check_psd;
+  s.push_back(table("sample.rubber_psd", {{4.0, 0.0}, {5.0, 100.0}}, 2, 0, 1e3,
+                    "rubber PSD, rows [diameter_mm, percent_passing_by_mass]: uniform 4-5 mm (paper §2.2, Fig. 1), not scaled"));
+  s.back().check = check_psd;
+  s.push_back(real("sample.density_sand", 2620.0, 0, 1e6, "sand particle density [kg/m^3] (paper Table 2 text)", true));
+  s.push_back(real("sample.density_rubber", 1330.0, 0, 1e6, "rubber particle density [kg/m^3] (paper Table 2 text)", true));
+  s.push_back(real("sample.density_scaling", 1.0, 1.0, 1e8,
+                   "density (mass) scaling factor applied to every particle; 1 = off (SPEC §3: off by default, reported when on)"));
+  s.push_back(integer("sample.seed", 1, 0, 9.0e18, "random seed of the placement (SPEC §5.1: repeatable)"));
+  s.push_back(real("sample.placement_radius_factor", 0.7, 0.1, 1.0,
+                   "particles are placed without overlap at this fraction of their radius, then grown to full size "
+                   "during rearrangement (paper §2.2 phase 1)", true));
+
+  // ---- contact law (SPEC §2, Table 2)
+  add_contact_type(s, "ss", 1.0e8, 1.0, 0.335, 0.35, "sand-sand");
+  add_contact_type(s, "rs", 8.0e6, 1.0, 0.5, 0.5, "rubber-sand");
+  add_contact_type(s, "rr", 3.5e4, 1.0, 1.5, 1.0, "rubber-rubber");
+  add_contact_type(s, "wall", 1.0e8, 1.0, 0.0, 0.0, "wall-particle");
+
+  // ---- integration (SPEC §2 damping, §3)
+  s.push_back(real("integration.local_damping", 0.7, 0, 1,
+                   "PFC local damping alpha per particle and DOF: F -= alpha |F| sign(v) (SPEC §2 Decision; Table 2's 0.7)", false, true));
+  s.push_back(real("integration.dt_safety", 0.2, 0, 1, "time step factor s in dt = s min sqrt(m/k) (SPEC §3 Decision)", true));
+  s.push_back(real("integration.dt_fixed", 0.0, 0, 1, "fixed time step [s]; 0 = use the SPEC §3 rule"));
+
+  // ---- neighbour search
+  s.push_back(real("neighbor.skin_rel", 0.1, 0, 2,
+                   "Verlet skin as a fraction of the mean sand diameter of the sample; rebuild when a particle or wall "
+                   "moved more than half the skin", true));
+
+  // ---- walls and servo (SPEC §4)
+  s.push_back(real("servo.alpha", 0.5, 0, 1, "servo relaxation factor alpha in G = alpha A / (sum kn dt) (SPEC §4 Decision)", true));
+  s.push_back(real("servo.v_max", 0.1, 0, 100, "cap on |servo wall speed| [m/s] (SPEC §4 Decision)", true));
+
+  // ---- stage 2: rearrangement (SPEC §5.2)
+  s.push_back(real("rearrange.mu", 0.0, 0, 10, "inter-particle friction during rearrangement ('very low', paper §2.2)"));
+  s.push_back(real("rearrange.mu_r", 0.0, 0, 10, "rolling friction during rearrangement"));
+  s.push_back(integer("rearrange.growth_steps", 20000, 1, 1e9, "steps over which radii grow from placement size to full size"));
+  s.push_back(integer("rearrange.relax_steps", 10000, 0, 1e9, "further steps at full size; velocities are zeroed at the end"));
+
+  // ---- stage 3: isotropic compression (SPEC §5.3)
+  s.push_back(real("isotropic.sigma0_kPa", 100.0, 0, 1e6, "isotropic confining stress sigma0 = sigma3 [kPa] (100 or 200, Table 1)", true));
+  s.push_back(real("isotropic.mu_ss", 0.01, 0, 10, "sand-sand friction during isotropic compression (paper §2.2: 0.01)"));
+  s.push_back(real("isotropic.mu_rs", 0.01, 0, 10,
+                   "rubber-sand friction during isotropic compression. Decision: PFC's inheritance takes the smaller of the two "
+                   "balls' values (0.01 vs 1.5)"));
+  s.push_back(real("isotropic.mu_rr", 1.5, 0, 10, "rubber-rubber friction during isotropic compression (paper §2.2: 1.5)"));
+  s.push_back(real("isotropic.stress_tol", 0.005, 0, 1, "done when every axis is within this fraction of sigma0 (SPEC §5.3)", true));
+  s.push_back(real("isotropic.unbalanced_tol", 1.0e-4, 0, 1,
+                   "and mean unbalanced force / mean contact force below this (SPEC §5.3 Decision)", true));
+  s.push_back(integer("isotropic.max_steps", 3000000, 1, 1e12, "give up (error) after this many steps"));
+
+  // ---- stage 4: shearing (SPEC §5.4)
+  s.push_back(real("shear.b", 0.5, 0, 1, "intermediate principal stress ratio b: sigma2 = b sigma1 + (1-b) sigma3 (eq 6)"));
+  s.push_back(real("shear.inertial_number", 1.0e-3, 0, 0.1,
+                   "inertial number I = rate d50 sqrt(rho/p) at p = sigma3 that sets the constant axial strain rate "
+                   "(SPEC §5.4 Decision: <= 1e-3)", true));
+  s.push_back(real("shear.eps1_end_pct", 15.0, 0, 60, "stop shearing at this axial strain [%] (SPEC §5.4)", true));
+  s.push_back(real("shear.output_interval_pct", 0.05, 0, 10, "time-series interval in axial strain [%]", true));
+  s.push_back(list("shear.snapshot_strains_pct", {0.0, 5.0, 15.0}, 0, 100, -1,
+                   "axial strains [%] at which particle and contact snapshots are written"));
+  s.back().check = check_increasing;
+
+  // ---- decomposition (issue 3)
+  s.push_back(str("decomposition.method", "cartesian", {"cartesian", "metis"},
+                  "how the cell grid is split into subdomains: recursive coordinate bisection or METIS k-way"));
+  s.push_back(real("decomposition.imbalance_threshold", 1.10, 1.0, 100,
+                   "repartition when max/mean rank cost (particles + contacts) exceeds this", true));
+  s.push_back(integer("decomposition.check_every", 20, 1, 1e9, "measure the imbalance every this many neighbour rebuilds"));
+
+  // ---- statistics (SPEC §6)
+  s.push_back(integer("stats.pdf_bins", 60, 2, 100000, "bins of the fn/<fn> and fs/<fs> PDFs on [0, stats.pdf_max]"));
+  s.push_back(real("stats.pdf_max", 6.0, 0, 1000, "upper end of the PDF range in units of the mean force", true));
+
+  // ---- output (SPEC §6)
+  s.push_back(str("output.dir", "out", {}, "output folder (refused if it already holds results, unless --overwrite)"));
+  s.push_back(integer("output.interval_steps", 5000, 1, 1e12, "time-series interval in steps during preparation stages"));
+  s.push_back(real("output.progress_seconds", 2.0, 0, 1e6, "progress line refresh on rank 0 [s] (0 = off)"));
+  s.push_back(boolean("output.csv", true, "also write the time series as CSV"));
+
+  // ---- checkpoint / restart (issue 4, 9)
+  s.push_back(integer("checkpoint.interval_steps", 200000, 0, 1e12, "checkpoint every this many steps (0 = off)"));
+  s.push_back(real("checkpoint.interval_minutes", 30.0, 0, 1e6, "and at least every this many minutes of wall time (0 = off)"));
+  s.push_back(integer("checkpoint.keep", 2, 1, 1000, "checkpoints kept (older ones deleted)"));
+
+  // ---- numerical fault detection (issue 9)
+  s.push_back(real("faults.max_overlap_frac", 0.0, 0, 10,
+                   "stop when an overlap exceeds this fraction of the smaller radius (0 = off; Table 2 rubber-rubber "
+                   "contacts overlap by more than a radius, SPEC §2)"));
+  s.push_back(real("faults.overlap_report_frac", 0.2, 0, 10,
+                   "overlaps above this fraction of the smaller radius are counted per contact type (SPEC §2 check)", true));
+  return s;
+}
+
+}  // namespace
+
+const std::vector<ConfigKey>& config_schema() {
+  static const std::vector<ConfigKey> schema = build_schema();
+  return schema;
+}
+
+}  // namespace dem

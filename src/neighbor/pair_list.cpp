@@ -1,0 +1,196 @@
+#include "dem/neighbor/pair_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "dem/core/error.hpp"
+#include "dem/particles/particle_store.hpp"
+
+namespace dem {
+
+void PairList::clear() {
+  i.clear(); j.clear(); hist.clear(); active.clear();
+  F.clear(); Ti.clear(); Tj.clear(); Fn.clear(); kn.clear();
+}
+
+void PairList::resize_results() {
+  const std::size_t n = i.size();
+  hist.resize(n);
+  active.resize(n, 0);
+  F.resize(n); Ti.resize(n); Tj.resize(n); Fn.resize(n); kn.resize(n);
+}
+
+void WallContactList::clear() {
+  p.clear(); wall.clear(); hist.clear(); active.clear(); F.clear(); T.clear(); Fn.clear(); kn.clear();
+}
+
+void WallContactList::resize_results() {
+  const std::size_t n = p.size();
+  hist.resize(n);
+  active.resize(n, 0);
+  F.resize(n); T.resize(n); Fn.resize(n); kn.resize(n);
+}
+
+namespace {
+
+double split_radius(const ParticleStore& ps) {
+  std::vector<double> r(ps.radius.begin(), ps.radius.end());
+  if (r.empty()) return 0.0;
+  auto mid = r.begin() + static_cast<long>(r.size() / 2);
+  std::nth_element(r.begin(), mid, r.end());
+  const double limit = 1.5 * *mid;
+  double rs = 0.0;
+  for (double x : ps.radius)
+    if (x <= limit) rs = std::max(rs, x);
+  return rs;
+}
+
+}  // namespace
+
+void build_pair_list(const ParticleStore& ps, double skin, PairList& out, NeighborStats* stats) {
+  out.clear();
+  const std::size_t n = ps.size();
+  const std::size_t nown = ps.n_owned();
+  if (n == 0) return;
+  const double r_split = split_radius(ps);
+  double r_max = 0.0;
+  Vec3 lo = ps.x[0], hi = ps.x[0];
+  for (std::size_t a = 0; a < n; ++a) {
+    r_max = std::max(r_max, ps.radius[a]);
+    lo = lo.cwiseMin(ps.x[a]);
+    hi = hi.cwiseMax(ps.x[a]);
+  }
+  // Bin size: the small-small reach, enlarged if the grid would hold far more bins than particles.
+  double h = 2.0 * r_split + skin;
+  const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(1e-12));
+  while ((std::floor(ext.x() / h) + 1) * (std::floor(ext.y() / h) + 1) * (std::floor(ext.z() / h) + 1) >
+         8.0 * static_cast<double>(n) + 64.0)
+    h *= 1.25;
+  int dim[3];
+  double inv[3];
+  for (int a = 0; a < 3; ++a) {
+    dim[a] = std::max(1, static_cast<int>(std::floor(ext[a] / h)));
+    inv[a] = dim[a] / ext[a];  // bin edge = ext/dim >= h
+  }
+  auto bin_coord = [&](const Vec3& x, int a) {
+    int c = static_cast<int>((x[a] - lo[a]) * inv[a]);
+    return std::clamp(c, 0, dim[a] - 1);
+  };
+  const std::size_t nbins = static_cast<std::size_t>(dim[0]) * dim[1] * dim[2];
+  std::vector<std::int32_t> bin_of(n), bin_start(nbins + 1, 0), items(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    const int b = (bin_coord(ps.x[a], 2) * dim[1] + bin_coord(ps.x[a], 1)) * dim[0] + bin_coord(ps.x[a], 0);
+    bin_of[a] = b;
+    ++bin_start[b + 1];
+  }
+  for (std::size_t b = 0; b < nbins; ++b) bin_start[b + 1] += bin_start[b];
+  {
+    std::vector<std::int32_t> fill(bin_start.begin(), bin_start.end() - 1);
+    for (std::size_t a = 0; a < n; ++a) items[fill[bin_of[a]]++] = static_cast<std::int32_t>(a);
+  }
+  std::size_t cand = 0, n_large = 0;
+  auto is_large = [&](std::size_t a) { return ps.radius[a] > r_split; };
+  auto scan = [&](std::size_t a, int range, bool small_only_partner) {
+    const int cx = bin_coord(ps.x[a], 0), cy = bin_coord(ps.x[a], 1), cz = bin_coord(ps.x[a], 2);
+    const Vec3& xa = ps.x[a];
+    const double ra = ps.radius[a];
+    const bool a_owned = a < nown;
+    for (int z = std::max(0, cz - range); z <= std::min(dim[2] - 1, cz + range); ++z)
+      for (int y = std::max(0, cy - range); y <= std::min(dim[1] - 1, cy + range); ++y) {
+        const int row = (z * dim[1] + y) * dim[0];
+        const int b0 = bin_start[row + std::max(0, cx - range)];
+        const int b1 = bin_start[row + std::min(dim[0] - 1, cx + range) + 1];
+        for (int q = b0; q < b1; ++q) {
+          const std::size_t b = static_cast<std::size_t>(items[q]);
+          if (b == a) continue;
+          const bool b_owned = b < nown;
+          const bool b_large = is_large(b);
+          if (small_only_partner) {
+            // a is small and owned: small partners only (large ones find a themselves);
+            // owned-owned pairs once (b > a), owned-ghost always.
+            if (b_large || (b_owned && b < a)) continue;
+          } else {
+            // a is large (owned or ghost): at least one owned; large-large once (b > a).
+            if (!a_owned && !b_owned) continue;
+            if (b_large && b < a) continue;
+          }
+          ++cand;
+          const double rc = ra + ps.radius[b] + skin;
+          if ((ps.x[b] - xa).squaredNorm() < rc * rc) out.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(b), ps.id);
+        }
+      }
+  };
+  const double bin_edge = std::min({ext.x() / dim[0], ext.y() / dim[1], ext.z() / dim[2]});
+  for (std::size_t a = 0; a < n; ++a) {
+    if (is_large(a)) {
+      ++n_large;
+      const int range = static_cast<int>(std::ceil((ps.radius[a] + r_max + skin) / bin_edge));
+      scan(a, range, false);
+    } else if (a < nown) {
+      scan(a, 1, true);
+    }
+  }
+  out.resize_results();
+  if (stats) {
+    stats->candidates = cand;
+    stats->pairs = out.size();
+    stats->n_large = n_large;
+    stats->bin_size = bin_edge;
+  }
+}
+
+void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out) {
+  out.clear();
+  const std::size_t n = ps.size(), nown = ps.n_owned();
+  for (std::size_t a = 0; a < nown; ++a)
+    for (std::size_t b = 0; b < n; ++b) {
+      if (b == a || (b < nown && b < a)) continue;
+      const double rc = ps.radius[a] + ps.radius[b] + skin;
+      if ((ps.x[b] - ps.x[a]).squaredNorm() < rc * rc)
+        out.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(b), ps.id);
+    }
+  out.resize_results();
+}
+
+void build_gather_list(const ParticleStore& ps, const PairList& pairs, const WallContactList& walls, GatherList& out) {
+  const std::size_t nown = ps.n_owned();
+  out.start.assign(nown + 1, 0);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (static_cast<std::size_t>(pairs.i[k]) < nown) ++out.start[pairs.i[k] + 1];
+    if (static_cast<std::size_t>(pairs.j[k]) < nown) ++out.start[pairs.j[k] + 1];
+  }
+  for (std::size_t k = 0; k < walls.size(); ++k) ++out.start[walls.p[k] + 1];
+  for (std::size_t a = 0; a < nown; ++a) out.start[a + 1] += out.start[a];
+  out.entry.resize(out.start[nown]);
+  std::vector<std::int32_t> fill(out.start.begin(), out.start.end() - 1);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto kk = static_cast<std::int32_t>(k);
+    if (static_cast<std::size_t>(pairs.i[k]) < nown) out.entry[fill[pairs.i[k]]++] = kk << 1;
+    if (static_cast<std::size_t>(pairs.j[k]) < nown) out.entry[fill[pairs.j[k]]++] = (kk << 1) | 1;
+  }
+  // Sort each particle's pair entries by partner global id; wall entries follow in wall order.
+  auto partner_id = [&](std::int32_t e) {
+    const std::int32_t k = e >> 1;
+    return ps.id[(e & 1) ? pairs.i[k] : pairs.j[k]];
+  };
+  for (std::size_t a = 0; a < nown; ++a) {
+    std::sort(out.entry.begin() + out.start[a], out.entry.begin() + fill[a],
+              [&](std::int32_t x, std::int32_t y) { return partner_id(x) < partner_id(y); });
+  }
+  // walls: list is built particle-major in wall order, but sort to be safe
+  std::vector<std::int32_t> wk(walls.size());
+  std::iota(wk.begin(), wk.end(), 0);
+  std::stable_sort(wk.begin(), wk.end(), [&](std::int32_t x, std::int32_t y) {
+    return walls.p[x] != walls.p[y] ? walls.p[x] < walls.p[y] : walls.wall[x] < walls.wall[y];
+  });
+  for (std::int32_t k : wk) out.entry[fill[walls.p[k]]++] = -(k + 1);
+}
+
+double max_displacement(const ParticleStore& ps) {
+  double m2 = 0.0;
+  for (std::size_t a = 0; a < ps.n_owned(); ++a) m2 = std::max(m2, (ps.x[a] - ps.x_ref[a]).squaredNorm());
+  return std::sqrt(m2);
+}
+
+}  // namespace dem

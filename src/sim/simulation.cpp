@@ -1,0 +1,346 @@
+#include "dem/sim/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+#include "dem/core/error.hpp"
+#include "dem/integrate/integrator.hpp"
+
+namespace dem {
+
+namespace {
+// Layout of the per-step reduction buffer (ONE reduce per step, issue 3 item 4).
+constexpr int kWallSums = kNumWalls * 5;                    // force xyz, kn, contacts
+constexpr int kMeasureSums = 5 + 2 * kOverlapClasses;       // unbalanced, n, contact force, n, ke, overlaps
+constexpr int kNSums = kWallSums + kMeasureSums;
+constexpr int kNMax = 4;                                    // max disp, max overlap, max speed, measured flag
+
+struct Broadcast {
+  double vel[kNumWalls];
+  std::uint8_t rebuild, measure, observe, stop, checkpoint;
+};
+
+Box grid_region(const Box& walls, double reach) {
+  Box r = walls;
+  const Vec3 m = walls.size() * 0.05 + Vec3::Constant(reach);
+  r.lo -= m;
+  r.hi += m;
+  return r;
+}
+
+bool inside(const Box& inner, const Box& outer) {
+  return (inner.lo.array() >= outer.lo.array()).all() && (inner.hi.array() <= outer.hi.array()).all();
+}
+}  // namespace
+
+Simulation::Simulation(const Comm& comm, const SimSettings& s) : comm_(comm), s_(s), domain_(comm, s.decomposition) {}
+
+void Simulation::initialize(const std::vector<InitialParticle>& all, const Walls& walls, double growth) {
+  walls_ = walls;
+  walls_ref_ = walls_.pos;
+  growth_ = growth;
+  r_max_ = 0;
+  for (const auto& p : all) r_max_ = std::max(r_max_, p.radius0);
+  const double reach = 2.0 * r_max_ + s_.skin;
+  domain_.partition(grid_region(walls_.box(), reach), reach, {});
+  ps_.clear();
+  pairs_.clear();
+  wall_list_.clear();
+  hist_.clear();
+  const int me = comm_.rank();
+  for (const auto& p : all) {
+    if (domain_.owner(p.x) != me) continue;
+    ps_.add_owned_raw(p.id, p.mat, p.radius0 * growth, p.radius0, p.mass, p.inertia, p.x, p.v, p.w);
+  }
+  rebuild_pending_ = true;
+  repartition_pending_ = false;
+  flags_ = StepFlags{};
+}
+
+void Simulation::install_history(const std::vector<PairHistoryEntry>& pairs, const std::vector<WallHistoryEntry>& walls) {
+  pending_pairs_ = pairs;
+  pending_walls_ = walls;
+  rebuild_pending_ = true;
+}
+
+void Simulation::set_growth(double g) {
+  growth_ = g;
+  for (std::size_t a = 0; a < ps_.size(); ++a) ps_.radius[a] = ps_.radius0[a] * g;
+}
+
+void Simulation::zero_velocities() {
+  for (std::size_t a = 0; a < ps_.size(); ++a) {
+    ps_.v[a].setZero();
+    ps_.w[a].setZero();
+  }
+}
+
+void Simulation::sort_owned_spatially() {
+  const std::size_t n = ps_.n_owned();
+  if (n < 2) return;
+  const CellGrid& g = domain_.grid();
+  // sub-cells of about one small-particle diameter inside each decomposition cell
+  const double h = std::max(s_.skin + 2.0 * r_max_ / 3.0, 1e-9);
+  Vec3 lo = ps_.x[0], hi = ps_.x[0];
+  for (std::size_t a = 0; a < n; ++a) { lo = lo.cwiseMin(ps_.x[a]); hi = hi.cwiseMax(ps_.x[a]); }
+  (void)g;
+  int dim[3];
+  for (int c = 0; c < 3; ++c) dim[c] = std::max(1, static_cast<int>((hi[c] - lo[c]) / h) + 1);
+  std::vector<std::int64_t> key(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    int c[3];
+    for (int q = 0; q < 3; ++q) c[q] = std::clamp(static_cast<int>((ps_.x[a][q] - lo[q]) / h), 0, dim[q] - 1);
+    key[a] = (static_cast<std::int64_t>(c[0]) * dim[1] + c[1]) * dim[2] + c[2];
+  }
+  std::vector<std::int32_t> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::stable_sort(perm.begin(), perm.end(), [&](std::int32_t a, std::int32_t b) { return key[a] < key[b]; });
+  ps_.permute_owned(perm);
+}
+
+void Simulation::rebuild() {
+  // 1. history of every active contact (ids still valid for ghosts), plus any pending restart history
+  {
+    StageTimers::Scope t(timers_, Stage::Migration);
+    hist_.clear();
+    hist_.reserve(pairs_.size() + pending_pairs_.size());
+    hist_.collect(ps_, pairs_, wall_list_);
+    for (const auto& e : pending_pairs_) hist_.insert(e);
+    for (const auto& e : pending_walls_) hist_.insert(e);
+    pending_pairs_.clear();
+    pending_walls_.clear();
+    // 2. load balance: measure every check_every rebuilds, repartition past the threshold
+    bool repartition = repartition_pending_;
+    const double reach = 2.0 * r_max_ + s_.skin;
+    std::vector<double> costs;
+    if (repartition || (n_rebuilds_ > 0 && n_rebuilds_ % s_.check_every == 0)) {
+      costs = domain_.cell_costs(ps_, pairs_);
+      if (!inside(walls_.box(), domain_.grid().region())) {
+        repartition = true;
+      } else if (domain_.current_imbalance(costs) > s_.imbalance_threshold && comm_.size() > 1) {
+        repartition = true;
+      }
+    }
+    ps_.clear_ghosts();
+    if (repartition) {
+      const CellGrid old = domain_.grid();
+      const Box region = grid_region(walls_.box(), reach);
+      const CellGrid fresh = CellGrid::covering(region, reach);
+      if (!(fresh == old)) costs.clear();  // costs were per old cell
+      domain_.partition(region, reach, costs);
+      repartition_pending_ = false;
+    }
+    // 3. migration of particles and their contact history
+    domain_.migrate(ps_, hist_, repartition);
+    sort_owned_spatially();
+    for (std::size_t a = 0; a < ps_.n_owned(); ++a) ps_.x_ref[a] = ps_.x[a];
+  }
+  {
+    StageTimers::Scope t(timers_, Stage::Ghosts);
+    domain_.build_ghosts(ps_, r_max_ + s_.skin);
+  }
+  {
+    StageTimers::Scope t(timers_, Stage::Neighbor);
+    build_pair_list(ps_, s_.skin, pairs_);
+    build_wall_list(ps_, walls_, s_.skin, wall_list_);
+    hist_.attach(ps_, pairs_, wall_list_);
+    build_gather_list(ps_, pairs_, wall_list_, gather_);
+  }
+  walls_ref_ = walls_.pos;
+  rebuild_pending_ = false;
+  ++n_rebuilds_;
+}
+
+void Simulation::measure(SyncData& d) const {
+  d.measured = true;
+  const std::size_t nown = ps_.n_owned();
+  for (std::size_t a = 0; a < nown; ++a) {
+    d.sum_unbalanced.add(ps_.f[a].norm());
+    d.kinetic_energy.add(0.5 * ps_.mass[a] * ps_.v[a].squaredNorm() + 0.5 * ps_.inertia[a] * ps_.w[a].squaredNorm());
+    d.max_speed = std::max(d.max_speed, ps_.v[a].norm());
+  }
+  d.n_particles.add(static_cast<double>(nown));
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    if (!pairs_.active[k] || static_cast<std::size_t>(pairs_.i[k]) >= nown) continue;  // count once: owner of lo
+    const std::int32_t a = pairs_.i[k], b = pairs_.j[k];
+    d.sum_contact_force.add(pairs_.F[k].norm());
+    d.n_contacts.add(1.0);
+    const double g = ps_.radius[a] + ps_.radius[b] - (ps_.x[b] - ps_.x[a]).norm();
+    const double frac = g / std::min(ps_.radius[a], ps_.radius[b]);
+    const int t = static_cast<int>(pair_type(ps_.mat[a], ps_.mat[b]));
+    d.n_by_type[t].add(1.0);
+    if (frac > s_.overlap_report_frac) d.n_big_overlap[t].add(1.0);
+    d.max_overlap_frac = std::max(d.max_overlap_frac, frac);
+  }
+  for (std::size_t k = 0; k < wall_list_.size(); ++k) {
+    if (!wall_list_.active[k]) continue;
+    d.sum_contact_force.add(wall_list_.F[k].norm());
+    d.n_contacts.add(1.0);
+    const int a = wall_list_.p[k], wk = wall_list_.wall[k];
+    const double gap = (wk % 2 == 0 ? 1.0 : -1.0) * (ps_.x[a][wk / 2] - walls_.pos[wk]);
+    const double frac = (ps_.radius[a] - gap) / ps_.radius[a];
+    const int t = static_cast<int>(ContactType::Wall);
+    d.n_by_type[t].add(1.0);
+    if (frac > s_.overlap_report_frac) d.n_big_overlap[t].add(1.0);
+    d.max_overlap_frac = std::max(d.max_overlap_frac, frac);
+  }
+}
+
+void Simulation::step(Controller& ctrl) {
+  if (rebuild_pending_) {
+    rebuild();
+  } else {
+    StageTimers::Scope t(timers_, Stage::Ghosts);
+    domain_.forward(ps_);
+  }
+  {
+    StageTimers::Scope t(timers_, Stage::Contacts);
+    compute_pair_contacts(ps_, s_.table, s_.dt, pairs_);
+  }
+  {
+    StageTimers::Scope t(timers_, Stage::Walls);
+    wall_sums_.clear();
+    compute_wall_contacts(ps_, s_.wall_params, walls_, s_.dt, wall_list_, wall_sums_);
+  }
+  SyncData d;
+  {
+    StageTimers::Scope t(timers_, Stage::Integrate);
+    gather_forces(ps_, pairs_, wall_list_, gather_);
+  }
+  if (flags_.measure) {
+    StageTimers::Scope t(timers_, Stage::Stats);
+    measure(d);
+  }
+  if (flags_.observe && observer_) {
+    StageTimers::Scope t(timers_, Stage::Stats);
+    observer_(*this);
+  }
+  {
+    StageTimers::Scope t(timers_, Stage::Integrate);
+    apply_local_damping(ps_, s_.local_damping);
+    integrate(ps_, s_.dt);
+    d.max_disp = max_displacement(ps_);
+  }
+  // ---- wall sync: ONE reduce to rank 0, the controller there, ONE broadcast
+  StageTimers::Scope tc(timers_, Stage::Comm);
+  std::array<FixedSum, kNSums> sums{};
+  int q = 0;
+  for (int w = 0; w < kNumWalls; ++w) {
+    for (int c = 0; c < 3; ++c) sums[q++] = wall_sums_.force[w][c];
+    sums[q++] = wall_sums_.kn[w];
+    sums[q++] = wall_sums_.contacts[w];
+  }
+  sums[q++] = d.sum_unbalanced;
+  sums[q++] = d.n_particles;
+  sums[q++] = d.sum_contact_force;
+  sums[q++] = d.n_contacts;
+  sums[q++] = d.kinetic_energy;
+  for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_big_overlap[t];
+  for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_by_type[t];
+  double maxes[kNMax] = {d.max_disp, d.max_overlap_frac, d.max_speed, d.measured ? 1.0 : 0.0};
+  comm_.reduce_sync(sums.data(), kNSums, maxes, kNMax, 0);
+
+  Broadcast b{};
+  std::string err;
+  if (comm_.is_master()) {
+    SyncData r;
+    q = 0;
+    for (int w = 0; w < kNumWalls; ++w) {
+      for (int c = 0; c < 3; ++c) r.walls.force[w][c] = sums[q++];
+      r.walls.kn[w] = sums[q++];
+      r.walls.contacts[w] = sums[q++];
+    }
+    r.sum_unbalanced = sums[q++];
+    r.n_particles = sums[q++];
+    r.sum_contact_force = sums[q++];
+    r.n_contacts = sums[q++];
+    r.kinetic_energy = sums[q++];
+    for (int t = 0; t < kOverlapClasses; ++t) r.n_big_overlap[t] = sums[q++];
+    for (int t = 0; t < kOverlapClasses; ++t) r.n_by_type[t] = sums[q++];
+    r.max_disp = maxes[0];
+    r.max_overlap_frac = maxes[1];
+    r.max_speed = maxes[2];
+    r.measured = maxes[3] > 0;
+    last_sync_ = r;
+    std::array<double, kNumWalls> vel = walls_.vel;
+    StepFlags f;
+    try {
+      if (!std::isfinite(r.walls.kn[0].value())) throw NumericalError("wall stiffness sum is not finite");
+      if (r.measured && s_.max_overlap_frac > 0 && r.max_overlap_frac > s_.max_overlap_frac)
+        throw NumericalError("largest overlap is " + std::to_string(r.max_overlap_frac) +
+                             " of the smaller radius, above faults.max_overlap_frac = " +
+                             std::to_string(s_.max_overlap_frac));
+      ctrl.control(r, walls_, step_, s_.dt, vel, f);
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+    double wdisp = 0.0;
+    for (int k = 0; k < kNumWalls; ++k) {
+      b.vel[k] = vel[k];
+      wdisp = std::max(wdisp, std::fabs(walls_.pos[k] + vel[k] * s_.dt - walls_ref_[k]));
+    }
+    b.rebuild = (r.max_disp > 0.5 * s_.skin || wdisp > 0.5 * s_.skin) ? 1 : 0;
+    b.measure = f.measure;
+    b.observe = f.observe;
+    b.stop = f.stop;
+    b.checkpoint = f.checkpoint;
+  }
+  comm_.bcast_string(err);
+  if (!err.empty()) throw NumericalError(err);
+  comm_.bcast(&b, sizeof b, 0);
+  for (int k = 0; k < kNumWalls; ++k) walls_.vel[k] = b.vel[k];
+  walls_.move(s_.dt);
+  ++step_;
+  time_ += s_.dt;
+  flags_.measure = b.measure;
+  flags_.observe = b.observe;
+  flags_.stop = b.stop;
+  flags_.checkpoint = b.checkpoint;
+  if (b.rebuild) rebuild_pending_ = true;
+}
+
+bool Simulation::run(Controller& ctrl, long max_steps) {
+  flags_.stop = false;
+  for (long n = 0; n < max_steps; ++n) {
+    step(ctrl);
+    if (flags_.stop) return true;
+  }
+  return false;
+}
+
+void Simulation::collect_history(std::vector<PairHistoryEntry>& pairs, std::vector<WallHistoryEntry>& walls) const {
+  pairs.clear();
+  walls.clear();
+  for (std::size_t k = 0; k < pairs_.size(); ++k)
+    if (pairs_.active[k] && static_cast<std::size_t>(pairs_.i[k]) < ps_.n_owned())
+      pairs.push_back({ps_.id[pairs_.i[k]], ps_.id[pairs_.j[k]], pairs_.hist[k]});
+  for (std::size_t k = 0; k < wall_list_.size(); ++k)
+    if (wall_list_.active[k]) walls.push_back({ps_.id[wall_list_.p[k]], wall_list_.wall[k], wall_list_.hist[k]});
+}
+
+double stable_time_step(const Comm& comm, const ParticleStore& ps, const ContactTable& table, double safety) {
+  double rmin[2] = {1e300, 1e300}, rmax[2] = {0, 0};
+  for (std::size_t a = 0; a < ps.n_owned(); ++a) {
+    const int m = static_cast<int>(ps.mat[a]);
+    rmin[m] = std::min(rmin[m], ps.radius0[a]);
+    rmax[m] = std::max(rmax[m], ps.radius0[a]);
+  }
+  for (int m = 0; m < 2; ++m) {
+    rmin[m] = comm.min(rmin[m]);
+    rmax[m] = comm.max(rmax[m]);
+  }
+  double tmin = 1e300;
+  for (std::size_t a = 0; a < ps.n_owned(); ++a) {
+    const int m = static_cast<int>(ps.mat[a]), o = 1 - m;
+    const double k = max_normal_stiffness(ps.radius0[a], ps.mat[a], table, rmin[o], rmax[o], rmin[m], rmax[m],
+                                          rmax[o] > 0);
+    tmin = std::min(tmin, std::sqrt(ps.mass[a] / k));
+  }
+  tmin = comm.min(tmin);
+  if (!(tmin < 1e299)) throw InputError("time step: no particles");
+  return safety * tmin;
+}
+
+}  // namespace dem

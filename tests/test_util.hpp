@@ -1,0 +1,42 @@
+#pragma once
+// Helpers shared by the tests: tiny controllers and particle sets.
+#include <random>
+#include <vector>
+
+#include "dem/sim/simulation.hpp"
+
+namespace dem::test {
+
+/// Walls fixed, never stops; measure/observe every `every` steps.
+class FixedWalls : public Controller {
+ public:
+  explicit FixedWalls(int every = 0) : every_(every) {}
+  void control(const SyncData&, const Walls&, long step, double, std::array<double, kNumWalls>& vel,
+               StepFlags& f) override {
+    vel.fill(0.0);
+    if (every_ > 0 && (step + 1) % every_ == 0) f.measure = f.observe = true;
+  }
+ private:
+  int every_;
+};
+
+/// Table 2 contact parameters (defaults of the config).
+ContactTable table2();
+WallParams wall_params(const ContactTable& t);
+
+inline SimSettings settings(double dt, double skin, double damping = 0.0) {
+  SimSettings s;
+  s.dt = dt;
+  s.skin = skin;
+  s.local_damping = damping;
+  s.table = table2();
+  s.wall_params = wall_params(s.table);
+  return s;
+}
+
+/// Random non-overlapping polydisperse spheres in a box (sand radii, some rubber when asked).
+std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sand, int n_rubber, double r_sand_min,
+                                                        double r_sand_max, double r_rub_min, double r_rub_max,
+                                                        std::uint64_t seed, double max_speed = 0.0);
+
+}  // namespace dem::test

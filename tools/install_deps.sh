@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package the project needs (idempotent: apt-get runs
+# only when something is missing). Called by tools/run_main_job.sh and
+# tools/run_tests.sh, so a fresh machine needs nothing else.
+#   tools/install_deps.sh [--peers]   --peers also installs the reference solvers (lammps, liggghts)
+set -euo pipefail
+PKGS=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libeigen3-dev libhdf5-openmpi-dev
+      libmetis-dev libnlopt-cxx-dev libtoml11-dev libcli11-dev hdf5-tools googletest libgtest-dev
+      python3 python3-h5py python3-numpy python3-matplotlib clang libclang-rt-14-dev)
+if [ "${1:-}" = "--peers" ]; then PKGS+=(lammps liggghts); fi
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[install_deps] installing: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
