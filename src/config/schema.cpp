@@ -155,6 +155,10 @@ std::vector<ConfigKey> build_schema() {
   // ---- walls and servo (SPEC §4)
   s.push_back(real("servo.alpha", 0.5, 0, 1, "servo relaxation factor alpha in G = alpha A / (sum kn dt) (SPEC §4 Decision)", true));
   s.push_back(real("servo.v_max", 0.1, 0, 100, "cap on |servo wall speed| [m/s] (SPEC §4 Decision)", true));
+  s.push_back(real("servo.integral_steps", 2000.0, 0, 1e9,
+                   "integral time of the servo in steps: v = G (e + sum(e)/T). Decision: PFC's law is proportional only "
+                   "and lags by ~5 % of sigma3 while a dilating sample pushes the walls at I = 1e-3; the integral term "
+                   "removes that lag. 0 = PFC's proportional servo exactly"));
 
   // ---- stage 2: rearrangement (SPEC §5.2)
   s.push_back(real("rearrange.mu", 0.0, 0, 10, "inter-particle friction during rearrangement ('very low', paper §2.2)"));

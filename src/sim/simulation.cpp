@@ -19,7 +19,7 @@ constexpr int kNMax = 4;                                    // max disp, max ove
 
 struct Broadcast {
   double vel[kNumWalls];
-  std::uint8_t rebuild, measure, observe, stop, checkpoint;
+  std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt;
 };
 
 Box grid_region(const Box& walls, double reach) {
@@ -286,6 +286,8 @@ void Simulation::step(Controller& ctrl) {
     b.observe = f.observe;
     b.stop = f.stop;
     b.checkpoint = f.checkpoint;
+    b.snapshot = f.snapshot;
+    b.halt = f.halt;
   }
   comm_.bcast_string(err);
   if (!err.empty()) throw NumericalError(err);
@@ -298,6 +300,8 @@ void Simulation::step(Controller& ctrl) {
   flags_.observe = b.observe;
   flags_.stop = b.stop;
   flags_.checkpoint = b.checkpoint;
+  flags_.snapshot = b.snapshot;
+  flags_.halt = b.halt;
   if (b.rebuild) rebuild_pending_ = true;
 }
 
@@ -305,7 +309,7 @@ bool Simulation::run(Controller& ctrl, long max_steps) {
   flags_.stop = false;
   for (long n = 0; n < max_steps; ++n) {
     step(ctrl);
-    if (flags_.stop) return true;
+    if (flags_.stop || flags_.halt) return flags_.stop;
   }
   return false;
 }

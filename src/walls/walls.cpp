@@ -41,4 +41,15 @@ double servo_speed(double sigma_target, double sigma_measured, double area, doub
   return std::clamp(v, -v_max, v_max);
 }
 
+double AxisServo::speed(double target, double measured, double area, double sum_kn, double dt, double alpha,
+                        double v_max, double T) {
+  const double err = target - measured;
+  if (T <= 0.0 || sum_kn <= 0.0) return servo_speed(target, measured, area, sum_kn, dt, alpha, v_max);
+  const double G = alpha * area / (sum_kn * dt);  // SPEC §4
+  const double trial = integral + err;
+  const double v = G * (err + trial / T);
+  if (std::fabs(v) < v_max) integral = trial;  // anti-windup
+  return std::clamp(G * (err + integral / T), -v_max, v_max);
+}
+
 }  // namespace dem

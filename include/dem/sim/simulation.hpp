@@ -56,6 +56,8 @@ struct StepFlags {
   bool observe = false;     ///< run the observer (statistics, time series) next step
   bool stop = false;        ///< the stage is finished
   bool checkpoint = false;  ///< write a checkpoint after this step
+  bool snapshot = false;    ///< with observe: also write a particle/contact snapshot
+  bool halt = false;        ///< checkpoint and end the run after this step (signal, step limit)
 };
 
 /// Decides wall velocities and flags from the reduced data. Runs on rank 0 only.
@@ -129,9 +131,13 @@ class Simulation {
   const WallSums& local_wall_sums() const { return wall_sums_; }
   const SimSettings& settings() const { return s_; }
   double dt() const { return s_.dt; }
+  void set_dt(double dt) { s_.dt = dt; }
   long step_count() const { return step_; }
   double time() const { return time_; }
   void set_clock(long step, double time) { step_ = step; time_ = time; }
+  /// Flags decided at the end of the last step for the next one (checkpoint/restart).
+  const StepFlags& flags() const { return flags_; }
+  void set_flags(const StepFlags& f) { flags_ = f; }
   const Domain& domain() const { return domain_; }
   StageTimers& timers() { return timers_; }
   long rebuilds() const { return n_rebuilds_; }

@@ -51,4 +51,13 @@ double axis_stress(const Walls& w, const WallSums& s, int axis);
 double servo_speed(double sigma_target, double sigma_measured, double area, double sum_kn, double dt, double alpha,
                    double v_max);
 
+/// The servo of one axis with optional integral action: v = G (e + I/T), I = sum of past errors
+/// (steps), T = integral_steps (0: PFC's proportional law). Anti-windup: I does not grow while
+/// the speed is at the cap.
+struct AxisServo {
+  double integral = 0.0;  ///< sum of stress errors over past steps [Pa]
+  double speed(double sigma_target, double sigma_measured, double area, double sum_kn, double dt, double alpha,
+               double v_max, double integral_steps);
+};
+
 }  // namespace dem

@@ -1,0 +1,67 @@
+// dem_triaxial: the true triaxial test of SPEC §5 (generation, rearrangement, isotropic
+// compression, constant-b shearing). Thin: parses arguments, the library does the work.
+//
+//   mpirun -n 2 dem_triaxial config.toml [--set shear.b=0.4 ...] [--restart auto] [--overwrite]
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+#include "dem/config/config.hpp"
+#include "dem/core/error.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/parallel/comm.hpp"
+#include "dem/sim/triaxial_test.hpp"
+
+int main(int argc, char** argv) {
+  dem::MpiEnv env(argc, argv);
+  const dem::Comm world = dem::Comm::world();
+  CLI::App app{"True triaxial DEM test of sand-rubber mixtures (rolling-resistance linear contacts, servo walls)"};
+  std::string config_path;
+  std::vector<std::string> sets;
+  dem::RunOptions opt;
+  bool print_config = false;
+  app.add_option("config", config_path, "TOML config (every key optional; --print-config lists them)");
+  app.add_option("--set", sets, "override a key: --set section.key=value (repeatable)");
+  app.add_option("--restart", opt.restart, "continue from a checkpoint file, or 'auto' = the newest in output.dir");
+  app.add_flag("--overwrite", opt.overwrite, "allow an output folder that already holds results");
+  app.add_flag("--quiet", opt.quiet, "no progress output");
+  app.add_option("--stop-after", opt.stop_after, "end after a stage")->check(CLI::IsMember({"rearrange", "isotropic"}));
+  app.add_option("--halt-after-steps", opt.halt_after_steps, "checkpoint and stop after this many steps");
+  app.add_flag("--print-config", print_config, "print every config key with its default and documentation, then exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = world.is_master() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    dem::Config cfg;
+    if (!opt.restart.empty() && opt.restart != "auto") {
+      cfg = dem::Config::from_string(dem::read_checkpoint(opt.restart).meta.config_toml, opt.restart + " (config)");
+    } else if (!config_path.empty()) {
+      cfg = dem::Config::from_file(config_path);
+    }
+    if (opt.restart == "auto") {
+      // continue with the config stored in the newest checkpoint of the output folder, if any
+      dem::Config probe = cfg;
+      for (const auto& s : sets) probe.set_override(s);
+      const std::string ck = dem::latest_checkpoint(probe.get_string("output.dir") + "/checkpoints");
+      if (!ck.empty()) cfg = dem::Config::from_string(dem::read_checkpoint(ck).meta.config_toml, ck + " (config)");
+    }
+    for (const auto& s : sets) cfg.set_override(s);
+    if (print_config) {
+      if (world.is_master()) std::cout << cfg.to_toml(true);
+      return 0;
+    }
+    cfg.validate();
+    dem::TriaxialTest test(world, cfg, opt);
+    return test.run();
+  } catch (const dem::InputError& e) {
+    if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,53 @@
+#pragma once
+/// Checkpoint / restart in HDF5 (issue 4 item 5, issue 9 item 3). A checkpoint holds everything
+/// the run needs to continue bit for bit: particles (with ids, masses, radii, x, v, w), every
+/// active contact history (pairs once, wall contacts), walls (positions, velocities), the clock,
+/// the flags decided for the next step, the test stage and its controller state, the time
+/// series so far, and the full config. It is written collectively (parallel HDF5) to a temporary
+/// file, then renamed, and carries an order-independent checksum of its records that is verified
+/// on reading. It can be read at any rank count.
+#include <array>
+#include <string>
+#include <vector>
+
+#include "dem/contact/history_map.hpp"
+#include "dem/io/timeseries.hpp"
+#include "dem/sim/simulation.hpp"
+
+namespace dem {
+
+inline constexpr const char* kCheckpointFormat = "dem-triaxial-checkpoint";
+inline constexpr long kCheckpointVersion = 1;
+
+struct CheckpointMeta {
+  long step = 0;
+  double time = 0;
+  double dt = 0;
+  double growth = 1;
+  std::array<double, kNumWalls> wall_pos{}, wall_vel{};
+  StepFlags flags;
+  std::string config_toml;
+  std::string stage;
+  std::vector<double> stage_state;
+  std::string code_version;
+};
+
+struct CheckpointData {
+  CheckpointMeta meta;
+  std::vector<Simulation::InitialParticle> particles;
+  std::vector<PairHistoryEntry> pairs;
+  std::vector<WallHistoryEntry> walls;
+  TimeSeries series;
+};
+
+/// Collective. `series` is used on rank 0 only. Writes `path` atomically (path.tmp, rename).
+void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta, const TimeSeries& series,
+                      const std::string& path);
+/// Read on any rank (every rank reads the whole file). Throws InputError naming the file when
+/// it is missing, not HDF5, of another format or version, truncated, or fails its checksum.
+CheckpointData read_checkpoint(const std::string& path);
+
+/// The newest complete checkpoint in a folder (ckpt_*.h5), or "" when there is none.
+std::string latest_checkpoint(const std::string& dir);
+
+}  // namespace dem

@@ -1,0 +1,81 @@
+#pragma once
+/// The true triaxial test end to end (SPEC §5, issue 4): generation, rearrangement, isotropic
+/// servo compression, constant-sigma3 / constant-b shearing; time series (HDF5 + CSV), snapshots
+/// with XDMF, checkpoints and restart at any rank count, progress on rank 0.
+///
+/// Output folder:
+///   results.h5         config + code version (attributes), /timeseries/<column>, /snapshots/<label>
+///                      (external links), attribute status = running | complete | failed: <why>
+///   timeseries.csv     the same time series
+///   snapshots/*.h5     particles and contacts at chosen strains; snapshots.xdmf opens them in ParaView
+///   checkpoints/ckpt_<step>.h5
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dem/config/config.hpp"
+#include "dem/io/snapshot.hpp"
+#include "dem/io/timeseries.hpp"
+#include "dem/sim/simulation.hpp"
+#include "dem/sim/stages.hpp"
+
+namespace dem {
+
+struct RunOptions {
+  std::string restart;          ///< checkpoint file, or "auto" = the newest in <output>/checkpoints
+  bool overwrite = false;       ///< allow an output folder that already holds results
+  bool quiet = false;           ///< no progress line
+  std::string stop_after;       ///< "", "rearrange" or "isotropic": end the run after that stage
+  long halt_after_steps = -1;   ///< checkpoint and stop after this many steps (tests)
+};
+
+/// Exit codes of the run.
+inline constexpr int kExitHalted = 3;  ///< checkpointed and stopped (signal or step limit): resume with --restart
+
+class TriaxialTest {
+ public:
+  TriaxialTest(const Comm& comm, Config cfg, RunOptions opt);
+  ~TriaxialTest();
+  /// Run to the end (or the halt). Returns 0 when complete, kExitHalted when halted.
+  int run();
+
+  const TimeSeries& series() const { return series_; }  ///< rank 0
+  Simulation& simulation() { return *sim_; }
+  const Config& config() const { return cfg_; }
+  std::string output_dir() const { return dir_; }
+  const std::string& stage() const { return stage_name_; }
+
+ private:
+  void setup_new();
+  void setup_restart(const std::string& path);
+  void enter_stage(const std::string& name);
+  void apply_stage_contacts();
+  void observe(Simulation& sim);
+  void record_row();
+  void write_results(const std::string& status);
+  void write_checkpoint_now();
+  void progress(bool force);
+
+  Comm comm_;
+  Config cfg_;
+  RunOptions opt_;
+  std::string dir_;
+  std::unique_ptr<Simulation> sim_;
+  std::unique_ptr<StageController> stage_;
+  std::string stage_name_;
+  TimeSeries series_;
+  std::vector<SnapshotInfo> snapshots_;
+  // derived settings
+  double d50_ = 0, rho_sand_ = 0, placement_ = 1, solid_volume_full_ = 0;
+  Cadence cadence_;
+  long n_particles_ = 0;
+  // observation of the current step
+  bool have_micro_ = false;
+  std::vector<std::pair<std::string, double>> micro_cols_;
+  std::vector<double> pdf_fn_, pdf_ft_;
+  // progress / checkpoint timing (rank 0)
+  double t_start_ = 0, t_last_progress_ = 0, t_last_ckpt_ = 0, t_last_results_ = 0;
+  long step_at_start_ = 0;
+};
+
+}  // namespace dem

@@ -1,0 +1,96 @@
+#pragma once
+/// Micro-statistics of the contact network (SPEC §6 microscopic part, paper §3.2) and the
+/// contact (Love-Weber) stress. Particle-particle contacts only for the network measures
+/// (wall contacts excluded, SPEC Decision); the stress includes the wall contacts.
+///
+/// Every contact is visited once across all ranks (by the owner of its lower id); the global
+/// mean normal force is reduced first, then contacts are classified strong/weak, the fabric
+/// sums and integer histograms are accumulated locally and reduced once (ARCHITECTURE principle
+/// 8). All sums are exact (FixedSum), so the result is identical on any rank count.
+#include <array>
+#include <string>
+#include <vector>
+
+#include "dem/core/types.hpp"
+#include "dem/parallel/comm.hpp"
+
+namespace dem {
+
+class Simulation;
+
+/// One particle-particle contact as the statistics see it (from the lower id's side).
+struct ContactRecord {
+  ParticleId lo = 0, hi = 0;
+  ContactType type = ContactType::SandSand;
+  double fn = 0;           ///< normal force [N] (elastic part, >= 0 without cohesion)
+  Vec3 ft = Vec3::Zero();  ///< shear force on hi [N]
+  Vec3 n = Vec3::UnitX();  ///< unit normal lo -> hi
+  Vec3 branch = Vec3::Zero();  ///< x_hi - x_lo [m]
+  Vec3 f = Vec3::Zero();   ///< total force on hi [N]
+};
+
+/// A wall contact, for the Love-Weber stress.
+struct WallContactRecord {
+  Vec3 f;       ///< force on the particle [N]
+  Vec3 branch;  ///< contact point - particle centre [m]
+};
+
+/// This rank's share of the network: contacts it counts and the particles it owns.
+struct LocalNetwork {
+  std::vector<ContactRecord> contacts;        ///< each contact on exactly one rank
+  std::vector<WallContactRecord> wall_contacts;
+  std::vector<Material> particle_material;    ///< owned particles
+  std::vector<int> particle_contacts;         ///< pp contacts of each owned particle
+};
+
+struct StatsSettings {
+  int pdf_bins = 60;
+  double pdf_max = 6.0;  ///< PDF range [0, pdf_max] in units of the mean force
+};
+
+/// Symmetric 3x3 tensor summary.
+struct TensorSummary {
+  std::array<double, 9> t{};      ///< row-major
+  std::array<double, 3> diag{};   ///< xx, yy, zz (phi1, phi2, phi3 on the principal-stress axes)
+  std::array<double, 3> eig{};    ///< eigenvalues, descending
+  double deviatoric = 0;          ///< sqrt(((d1-d2)^2 + (d2-d3)^2 + (d3-d1)^2)/2) of the diagonal (SPEC §6)
+};
+
+struct MicroStats {
+  // counts
+  double Nc = 0, Nc_ss = 0, Nc_rs = 0, Nc_rr = 0;  ///< particle-particle contacts
+  double Nb = 0, Nb_s = 0, Nb_r = 0, N0 = 0, N1 = 0;
+  // coordination (eqs 10-13)
+  double Zm = 0, Zss = 0, Zrs = 0, Zrr = 0;
+  // forces
+  double mean_fn = 0, mean_ft = 0;  ///< <fn>, <|ft|> over all pp contacts [N]
+  // strong contacts: fn > <fn>
+  double strong_ratio = 0, strong_ratio_ss = 0, strong_ratio_rs = 0, strong_ratio_rr = 0;
+  // fabric (eqs 14-16)
+  TensorSummary fabric_all, fabric_strong, fabric_weak;
+  // normal- and shear-force PDFs of f/<f> on [0, pdf_max]: probability densities per bin
+  std::vector<double> pdf_fn, pdf_ft, pdf_x;  ///< pdf_x = bin centres
+  double pdf_fn_overflow = 0, pdf_ft_overflow = 0;  ///< fraction beyond pdf_max
+  double fit_A = 0, fit_B = 0;   ///< eq 17 fit of the fn PDF: exp(-A x) for x > 1, x^B for x <= 1
+  // contact (Love-Weber) stress, compression positive [Pa]
+  std::array<double, 9> lw_stress{};
+  double volume = 0;
+
+  /// Scalar columns for the time series (name, value), in a fixed order.
+  std::vector<std::pair<std::string, double>> columns() const;
+};
+
+/// The pure statistics: from every rank's local network (collective over comm), result on all
+/// ranks. `volume` is the sample volume for the stress [m^3].
+MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double volume, const StatsSettings& s);
+
+/// Extract this rank's network from a simulation (after the contact kernel of a step).
+LocalNetwork local_network(const Simulation& sim);
+
+/// Least-squares fit of eq 17 to a PDF on bin centres x: A from bins with x > 1 (ln P = -A x),
+/// B from bins with 0 < x <= 1 (ln P = B ln x); empty bins are skipped.
+std::pair<double, double> fit_eq17(const std::vector<double>& x, const std::vector<double>& pdf);
+
+TensorSummary summarize_tensor(const std::array<double, 9>& t);
+
+}  // namespace dem

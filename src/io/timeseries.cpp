@@ -1,0 +1,144 @@
+#include "dem/io/timeseries.hpp"
+
+#include <iomanip>
+#include <sstream>
+
+#include "dem/core/bytes.hpp"
+#include "dem/core/error.hpp"
+#include "dem/io/h5.hpp"
+
+namespace dem {
+
+void TimeSeries::add(const Row& row, const std::vector<double>& pdf_fn, const std::vector<double>& pdf_ft) {
+  if (names_.empty()) {
+    for (const auto& [n, v] : row) names_.push_back(n);
+    data_.assign(names_.size(), {});
+    bins_ = static_cast<int>(pdf_fn.size());
+  }
+  if (row.size() != names_.size()) throw Error("internal: time-series row has " + std::to_string(row.size()) +
+                                               " columns, expected " + std::to_string(names_.size()));
+  for (std::size_t k = 0; k < row.size(); ++k) {
+    if (row[k].first != names_[k]) throw Error("internal: time-series column '" + row[k].first + "' out of order");
+    data_[k].push_back(row[k].second);
+  }
+  std::vector<double> fn = pdf_fn, ft = pdf_ft;
+  fn.resize(bins_, 0.0);
+  ft.resize(bins_, 0.0);
+  pdf_fn_.insert(pdf_fn_.end(), fn.begin(), fn.end());
+  pdf_ft_.insert(pdf_ft_.end(), ft.begin(), ft.end());
+}
+
+bool TimeSeries::has(const std::string& name) const {
+  for (const auto& n : names_)
+    if (n == name) return true;
+  return false;
+}
+
+const std::vector<double>& TimeSeries::column(const std::string& name) const {
+  for (std::size_t k = 0; k < names_.size(); ++k)
+    if (names_[k] == name) return data_[k];
+  throw Error("time series has no column '" + name + "'");
+}
+
+void TimeSeries::write_h5(H5File& f, const std::string& group) const {
+  f.ensure_groups(group);
+  std::string list;
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    f.write(group + "/" + names_[k], data_[k]);
+    list += (k ? "," : "") + names_[k];
+  }
+  f.attr(group, "columns", list);
+  f.attr(group, "pdf_bins", static_cast<long>(bins_));
+  if (bins_ > 0) {
+    f.write(group + "/pdf_fn", pdf_fn_, bins_);
+    f.write(group + "/pdf_ft", pdf_ft_, bins_);
+  }
+}
+
+TimeSeries TimeSeries::read_h5(const H5File& f, const std::string& group) {
+  TimeSeries t;
+  if (!f.exists(group)) return t;
+  const std::string list = f.attr_string(group, "columns");
+  std::stringstream ss(list);
+  std::string n;
+  while (std::getline(ss, n, ',')) {
+    t.names_.push_back(n);
+    t.data_.push_back(f.read_double(group + "/" + n));
+  }
+  t.bins_ = static_cast<int>(f.attr_long(group, "pdf_bins"));
+  if (t.bins_ > 0) {
+    t.pdf_fn_ = f.read_double(group + "/pdf_fn");
+    t.pdf_ft_ = f.read_double(group + "/pdf_ft");
+  }
+  return t;
+}
+
+std::string TimeSeries::csv() const {
+  std::ostringstream o;
+  o << std::setprecision(10);
+  for (std::size_t k = 0; k < names_.size(); ++k) o << (k ? "," : "") << names_[k];
+  o << "\n";
+  for (std::size_t r = 0; r < rows(); ++r) {
+    for (std::size_t k = 0; k < names_.size(); ++k) o << (k ? "," : "") << data_[k][r];
+    o << "\n";
+  }
+  return o.str();
+}
+
+}  // namespace dem
+
+namespace dem {
+
+std::vector<char> TimeSeries::to_bytes() const {
+  std::vector<char> b;
+  ByteWriter w(b);
+  w.put(static_cast<std::uint64_t>(names_.size()));
+  for (const auto& n : names_) {
+    w.put(static_cast<std::uint64_t>(n.size()));
+    for (char c : n) w.put(c);
+  }
+  w.put(static_cast<std::uint64_t>(rows()));
+  for (const auto& col : data_)
+    for (double x : col) w.put(x);
+  w.put(static_cast<std::int64_t>(bins_));
+  w.put(static_cast<std::uint64_t>(pdf_fn_.size()));
+  for (double x : pdf_fn_) w.put(x);
+  for (double x : pdf_ft_) w.put(x);
+  return b;
+}
+
+TimeSeries TimeSeries::from_bytes(const std::vector<char>& b) {
+  TimeSeries t;
+  if (b.empty()) return t;
+  ByteReader r(b);
+  const auto nn = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < nn; ++k) {
+    const auto len = r.get<std::uint64_t>();
+    std::string n;
+    for (std::uint64_t q = 0; q < len; ++q) n.push_back(r.get<char>());
+    t.names_.push_back(n);
+  }
+  const auto nr = r.get<std::uint64_t>();
+  t.data_.assign(nn, std::vector<double>(nr));
+  for (auto& col : t.data_)
+    for (auto& x : col) x = r.get<double>();
+  t.bins_ = static_cast<int>(r.get<std::int64_t>());
+  const auto np = r.get<std::uint64_t>();
+  t.pdf_fn_.resize(np);
+  t.pdf_ft_.resize(np);
+  for (auto& x : t.pdf_fn_) x = r.get<double>();
+  for (auto& x : t.pdf_ft_) x = r.get<double>();
+  return t;
+}
+
+void TimeSeries::truncate_after(const std::string& name, double value) {
+  if (names_.empty()) return;
+  const auto& c = column(name);
+  std::size_t keep = 0;
+  while (keep < c.size() && c[keep] <= value) ++keep;
+  for (auto& col : data_) col.resize(keep);
+  pdf_fn_.resize(keep * static_cast<std::size_t>(bins_));
+  pdf_ft_.resize(keep * static_cast<std::size_t>(bins_));
+}
+
+}  // namespace dem

@@ -1,0 +1,111 @@
+#include "dem/parallel/h5_parallel.hpp"
+
+#include <mpi.h>
+#include <hdf5.h>
+
+#include "dem/core/error.hpp"
+
+namespace dem {
+
+struct ParallelH5Writer::Impl {
+  Comm comm;
+  std::string path;
+  hid_t file = -1;
+};
+
+namespace {
+template <class T>
+hid_t type_of();
+template <>
+hid_t type_of<double>() { return H5T_NATIVE_DOUBLE; }
+template <>
+hid_t type_of<std::int64_t>() { return H5T_NATIVE_INT64; }
+template <>
+hid_t type_of<std::uint8_t>() { return H5T_NATIVE_UINT8; }
+
+template <class T>
+void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const std::vector<T>& local, int cols) {
+  const long my_rows = static_cast<long>(local.size() / static_cast<std::size_t>(cols));
+  const auto all = m.comm.allgather(my_rows);
+  long offset = 0, total = 0;
+  for (int r = 0; r < m.comm.size(); ++r) {
+    if (r < m.comm.rank()) offset += all[r];
+    total += all[r];
+  }
+  hsize_t dims[2] = {static_cast<hsize_t>(total), static_cast<hsize_t>(cols)};
+  const int rank = cols == 1 ? 1 : 2;
+  hid_t fspace = H5Screate_simple(rank, dims, nullptr);
+  hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
+  H5Pset_create_intermediate_group(lcpl, 1);
+  hid_t d = H5Dcreate2(m.file, name.c_str(), type_of<T>(), fspace, lcpl, H5P_DEFAULT, H5P_DEFAULT);
+  H5Pclose(lcpl);
+  if (d < 0) throw Error(m.path + ": cannot create dataset '" + name + "'");
+  hsize_t start[2] = {static_cast<hsize_t>(offset), 0}, count[2] = {static_cast<hsize_t>(my_rows), static_cast<hsize_t>(cols)};
+  H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  hid_t mspace = H5Screate_simple(rank, count, nullptr);
+  if (my_rows == 0) {
+    H5Sselect_none(fspace);
+    H5Sselect_none(mspace);
+  }
+  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  const T dummy{};
+  const herr_t rc = H5Dwrite(d, type_of<T>(), mspace, fspace, xfer, local.empty() ? &dummy : local.data());
+  H5Pclose(xfer);
+  H5Sclose(mspace);
+  H5Sclose(fspace);
+  H5Dclose(d);
+  if (rc < 0) throw Error(m.path + ": collective write of '" + name + "' failed");
+}
+
+void attr_any(ParallelH5Writer::Impl& m, const std::string& name, hid_t type, const void* v) {
+  hid_t space = H5Screate(H5S_SCALAR);
+  hid_t a = H5Acreate2(m.file, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0 || H5Awrite(a, type, v) < 0) throw Error(m.path + ": cannot write attribute '" + name + "'");
+  H5Aclose(a);
+  H5Sclose(space);
+}
+}  // namespace
+
+ParallelH5Writer::ParallelH5Writer(const Comm& comm, const std::string& path) : impl_(std::make_unique<Impl>()) {
+  impl_->comm = comm;
+  impl_->path = path;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(fapl, *static_cast<const MPI_Comm*>(comm.native()), MPI_INFO_NULL);
+  impl_->file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  const long ok = comm.sum(impl_->file >= 0 ? 0L : 1L);
+  if (ok != 0) throw InputError("cannot create '" + path + "' (collective HDF5 create failed)");
+}
+
+ParallelH5Writer::~ParallelH5Writer() {
+  try { close(); } catch (...) {}
+}
+
+void ParallelH5Writer::write_rows(const std::string& n, const std::vector<double>& l, int c) { write_rows_any(*impl_, n, l, c); }
+void ParallelH5Writer::write_rows(const std::string& n, const std::vector<std::int64_t>& l, int c) { write_rows_any(*impl_, n, l, c); }
+void ParallelH5Writer::write_rows(const std::string& n, const std::vector<std::uint8_t>& l, int c) { write_rows_any(*impl_, n, l, c); }
+
+void ParallelH5Writer::attr(const std::string& name, const std::string& value) {
+  hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, std::max<std::size_t>(value.size(), 1));
+  H5Tset_strpad(t, H5T_STR_NULLPAD);
+  std::string v = value.empty() ? std::string(1, '\0') : value;
+  attr_any(*impl_, name, t, v.data());
+  H5Tclose(t);
+}
+void ParallelH5Writer::attr(const std::string& name, double value) { attr_any(*impl_, name, H5T_NATIVE_DOUBLE, &value); }
+void ParallelH5Writer::attr(const std::string& name, long value) {
+  const std::int64_t v = value;
+  attr_any(*impl_, name, H5T_NATIVE_INT64, &v);
+}
+
+void ParallelH5Writer::close() {
+  if (impl_ && impl_->file >= 0) {
+    H5Fclose(impl_->file);
+    impl_->file = -1;
+  }
+}
+
+}  // namespace dem
