@@ -36,7 +36,7 @@ if(NOT DEM_GIT_VERSION)
   set(DEM_GIT_VERSION "unknown")
 endif()
 
-set(DEM_WARNINGS -Wall -Wextra -pedantic)
+set(DEM_WARNINGS -Wall -Wextra -pedantic -Wno-restrict)  # -Wrestrict: GCC 12 false positives in std::string
 set(DEM_OPT_FLAGS "")
 if(DEM_NATIVE)
   list(APPEND DEM_OPT_FLAGS -march=native)

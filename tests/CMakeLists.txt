@@ -28,3 +28,9 @@ add_test(NAME layout_mpi_only_in_parallel
   COMMAND sh -c "! grep -rl '<mpi.h>' include src | grep -v '/parallel/'"
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(layout_mpi_only_in_parallel PROPERTIES LABELS "layout")
+
+# The documented defaults file is exactly what the schema prints.
+add_test(NAME config_defaults_file_matches_schema
+  COMMAND sh -c "$<TARGET_FILE:dem_triaxial> --print-config > defaults.generated.toml && diff -u ${CMAKE_SOURCE_DIR}/drivers/configs/defaults.toml defaults.generated.toml")
+set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit"
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

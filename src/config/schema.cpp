@@ -149,7 +149,7 @@ std::vector<ConfigKey> build_schema() {
 
   // ---- neighbour search
   s.push_back(real("neighbor.skin_rel", 0.1, 0, 2,
-                   "Verlet skin as a fraction of the mean sand diameter of the sample; rebuild when a particle or wall "
+                   "Verlet skin as a fraction of d50 of the sand PSD; rebuild when a particle or wall "
                    "moved more than half the skin", true));
 
   // ---- walls and servo (SPEC §4)

@@ -45,9 +45,10 @@ double RearrangeStage::growth_at(long step, double f0) const {
   return f0 + (1.0 - f0) * s;
 }
 
-void RearrangeStage::control(const SyncData&, const Walls& w, long step, double, std::array<double, kNumWalls>& vel,
+void RearrangeStage::control(const SyncData& d, const Walls& w, long step, double, std::array<double, kNumWalls>& vel,
                              StepFlags& f) {
   if (step == start_) L0_ = lengths(w);
+  if (d.measured) unb_ = d.unbalanced_ratio();
   vel.fill(0.0);
   const long k = step + 1 - start_;  // steps done after this one
   f.measure = (k + 1) % c_.check_every == 0;
@@ -66,7 +67,7 @@ void RearrangeStage::load(const std::vector<double>& s) {
 }
 std::string RearrangeStage::status(const SyncData& d, const Walls& w) const {
   const WallStress s = WallStress::of(d, w);
-  return fmt("p %.3g kPa  unbalanced %.2e", s.sigma.mean() / 1e3, d.unbalanced_ratio());
+  return fmt("p %.3g kPa  unbalanced %.2e", s.sigma.mean() / 1e3, unb_);
 }
 double RearrangeStage::progress(const SyncData&, const Walls&, long step) const {
   return std::clamp(static_cast<double>(step - start_) / static_cast<double>(growth_ + relax_), 0.0, 1.0);

@@ -251,6 +251,7 @@ void TriaxialTest::enter_stage(const std::string& name) {
   const double sigma0 = cfg_.get_real("isotropic.sigma0_kPa") * 1e3;
   const long start = sim_->step_count();
   stage_name_ = name;
+  t_stage_start_ = now_s();
   if (name == "rearrange") {
     stage_ = std::make_unique<RearrangeStage>(start, cfg_.get_int("rearrange.growth_steps"),
                                               cfg_.get_int("rearrange.relax_steps"), cadence_);
@@ -420,7 +421,7 @@ void TriaxialTest::progress(bool force) {
   if (!force && t - t_last_progress_ < (tty ? interval : 10.0 * interval)) return;
   const double rate = (sim_->step_count() - step_at_start_) / std::max(t - t_start_, 1e-9);
   const double frac = stage_->progress(sim_->last_sync(), sim_->walls(), sim_->step_count());
-  const double elapsed_stage = t - t_start_;
+  const double elapsed_stage = t - t_stage_start_;
   const double eta = frac > 1e-3 ? elapsed_stage * (1.0 - frac) / frac : -1;
   std::printf("%s[%s] step %ld  %s  %.0f steps/s  stage %3.0f%%  ETA %s%s", tty ? "\r\033[K" : "", stage_name_.c_str(),
               sim_->step_count(), stage_->status(sim_->last_sync(), sim_->walls()).c_str(), rate, 100 * frac,

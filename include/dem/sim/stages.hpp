@@ -52,6 +52,7 @@ class RearrangeStage : public StageController {
  private:
   long start_, growth_, relax_;
   Cadence c_;
+  double unb_ = 0.0;
 };
 
 /// Stage 3: servo on all six walls to sigma0 (SPEC §5.3). Stops when every axis is within

@@ -74,7 +74,7 @@ class TriaxialTest {
   std::vector<std::pair<std::string, double>> micro_cols_;
   std::vector<double> pdf_fn_, pdf_ft_;
   // progress / checkpoint timing (rank 0)
-  double t_start_ = 0, t_last_progress_ = 0, t_last_ckpt_ = 0, t_last_results_ = 0;
+  double t_start_ = 0, t_stage_start_ = 0, t_last_progress_ = 0, t_last_ckpt_ = 0, t_last_results_ = 0;
   long step_at_start_ = 0;
 };
 

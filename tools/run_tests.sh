@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Builds everything (with the tests) and runs the whole test suite with ctest.
+#   tools/run_tests.sh [extra ctest arguments, e.g. -L unit]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/install_deps.sh
+. tools/env.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+cmake --build build -j "$(nproc)"
+cd build && ctest --output-on-failure -j "$(nproc)" "$@"
