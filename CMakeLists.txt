@@ -61,3 +61,6 @@ if(DEM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# The contact kernel is scalar arithmetic; GCC's SLP vectoriser packs it into SSE2 pairs with many
+# shuffles, which measured slower (callgrind instruction counts, benchmarks) than plain scalar code.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/contact/contact_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fno-tree-slp-vectorize")

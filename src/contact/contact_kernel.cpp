@@ -8,69 +8,109 @@
 namespace dem {
 
 namespace {
-bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0; }
-}  // namespace
 
-void compute_pair_contacts(const ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0; }
+
+[[noreturn]] void coincident(const ParticleStore& ps, std::int32_t a, std::int32_t b, double dist) {
+  throw NumericalError("particles " + std::to_string(ps.id[a]) + " and " + std::to_string(ps.id[b]) +
+                       " have coincident centres (distance " + std::to_string(dist) + " m)");
+}
+
+template <bool Options>
+void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
   const std::size_t np = pairs.size();
-  const Vec3* x = ps.x.data();
-  const Vec3* v = ps.v.data();
-  const Vec3* w = ps.w.data();
-  const double* R = ps.radius.data();
-  const double* m = ps.mass.data();
-  const Material* mat = ps.mat.data();
+  const Vec3* __restrict x = ps.x.data();
+  const Vec3* __restrict v = ps.v.data();
+  const Vec3* __restrict w = ps.w.data();
+  const double* __restrict R = ps.radius.data();
+  const double* __restrict m = ps.mass.data();
+  const Material* __restrict mat = ps.mat.data();
+  Vec3* __restrict f = ps.f.data();
+  Vec3* __restrict t = ps.t.data();
+  const std::int32_t* __restrict pi = pairs.i.data();
+  const std::int32_t* __restrict pj = pairs.j.data();
+  ContactHistory* __restrict hist = pairs.hist.data();
+  std::uint8_t* __restrict active = pairs.active.data();
+  Vec3* __restrict pF = pairs.F.data();
+  double* __restrict pFn = pairs.Fn.data();
   bool cohesive[kNumContactTypes];
-  for (int t = 0; t < kNumContactTypes; ++t) cohesive[t] = has_cohesion(table.type[t]);
+  for (int c = 0; c < kNumContactTypes; ++c) cohesive[c] = Options && has_cohesion(table.type[c]);
 
   for (std::size_t k = 0; k < np; ++k) {
-    const std::int32_t a = pairs.i[k], b = pairs.j[k];
-    const Vec3 d = x[b] - x[a];
-    const double rsum = R[a] + R[b];
-    const double dist2 = d.squaredNorm();
+    const std::int32_t a = pi[k], b = pj[k];
+    const double dx = x[b].x() - x[a].x(), dy = x[b].y() - x[a].y(), dz = x[b].z() - x[a].z();
+    const double Ra = R[a], Rb = R[b];
+    const double rsum = Ra + Rb;
+    const double dist2 = dx * dx + dy * dy + dz * dz;
     const ContactType ct = pair_type(mat[a], mat[b]);
-    const bool was_active = pairs.active[k] != 0;
-    if (dist2 >= rsum * rsum && !(was_active && cohesive[static_cast<int>(ct)])) {
+    const bool was_active = active[k] != 0;
+    if (dist2 >= rsum * rsum && !(Options && was_active && cohesive[static_cast<int>(ct)])) {
       if (was_active) {
-        pairs.active[k] = 0;
-        pairs.hist[k] = ContactHistory{};
+        active[k] = 0;
+        hist[k] = ContactHistory{};
       }
       continue;
     }
     const ContactParams& p = table[ct];
     const double dist = std::sqrt(dist2);
-    if (!(dist > 1e-12 * rsum)) {
-      throw NumericalError("particles " + std::to_string(ps.id[a]) + " and " + std::to_string(ps.id[b]) +
-                           " have coincident centres (distance " + std::to_string(dist) + " m)");
-    }
+    if (!(dist > 1e-12 * rsum)) coincident(ps, a, b, dist);
+    const double inv = 1.0 / dist;
     ContactGeom geo;
-    geo.n = d / dist;
+    const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
+    geo.n = Vec3(nx, ny, nz);
     geo.g = rsum - dist;
-    geo.r_area = std::min(R[a], R[b]);
+    geo.r_area = std::min(Ra, Rb);
     geo.L = rsum;
-    geo.R_eff = R[a] * R[b] / rsum;
-    geo.m_eff = m[a] * m[b] / (m[a] + m[b]);
-    if (!contact_active(p, geo, was_active)) {
-      pairs.active[k] = 0;
-      pairs.hist[k] = ContactHistory{};
+    geo.R_eff = Ra * Rb / rsum;
+    geo.m_eff = Options ? m[a] * m[b] / (m[a] + m[b]) : 0.0;
+    if (Options && !contact_active(p, geo, was_active)) {
+      active[k] = 0;
+      hist[k] = ContactHistory{};
       continue;
     }
     // Contact point at the middle of the overlap (PFC linear model): branch vectors from i and j.
-    const Vec3 ci = (R[a] - 0.5 * geo.g) * geo.n;
-    const Vec3 cj = -(R[b] - 0.5 * geo.g) * geo.n;
+    const double la = Ra - 0.5 * geo.g, lb = -(Rb - 0.5 * geo.g);
+    const double cix = la * nx, ciy = la * ny, ciz = la * nz;
+    const double cjx = lb * nx, cjy = lb * ny, cjz = lb * nz;
+    const Vec3& wa = w[a];
+    const Vec3& wb = w[b];
+    // v_rel = (v_j + w_j x c_j) - (v_i + w_i x c_i)
     ContactKinematics kin;
-    kin.v_rel = (v[b] + w[b].cross(cj)) - (v[a] + w[a].cross(ci));
-    kin.w_rel = w[b] - w[a];
-    const ContactOutput out = contact_law(p, geo, kin, dt, pairs.hist[k]);
-    pairs.active[k] = 1;
-    pairs.F[k] = out.F;
-    pairs.Tj[k] = cj.cross(out.F) + out.Mr;
-    pairs.Ti[k] = ci.cross(-out.F) - out.Mr;
-    pairs.Fn[k] = out.Fn;
-    pairs.kn[k] = out.kn;
+    kin.v_rel = Vec3(v[b].x() + (wb.y() * cjz - wb.z() * cjy) - (v[a].x() + (wa.y() * ciz - wa.z() * ciy)),
+                     v[b].y() + (wb.z() * cjx - wb.x() * cjz) - (v[a].y() + (wa.z() * cix - wa.x() * ciz)),
+                     v[b].z() + (wb.x() * cjy - wb.y() * cjx) - (v[a].z() + (wa.x() * ciy - wa.y() * cix)));
+    kin.w_rel = Vec3(wb.x() - wa.x(), wb.y() - wa.y(), wb.z() - wa.z());
+    const ContactOutput out = contact_law<Options>(p, geo, kin, dt, hist[k]);
+    active[k] = 1;
+    pF[k] = out.F;
+    pFn[k] = out.Fn;
+    // accumulate in list order = partner-id order for both particles
+    const double Fx = out.F.x(), Fy = out.F.y(), Fz = out.F.z();
+    const double Mx = out.Mr.x(), My = out.Mr.y(), Mz = out.Mr.z();
+    f[b] += Vec3(Fx, Fy, Fz);
+    t[b] += Vec3((cjy * Fz - cjz * Fy) + Mx, (cjz * Fx - cjx * Fz) + My, (cjx * Fy - cjy * Fx) + Mz);
+    f[a] -= Vec3(Fx, Fy, Fz);
+    t[a] += Vec3((ciy * -Fz - ciz * -Fy) - Mx, (ciz * -Fx - cix * -Fz) - My, (cix * -Fy - ciy * -Fx) - Mz);
   }
 }
 
-void compute_wall_contacts(const ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
+}  // namespace
+
+void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+  for (std::size_t a = 0; a < ps.size(); ++a) {
+    ps.f[a].setZero();
+    ps.t[a].setZero();
+  }
+  bool options = false;
+  for (const auto& p : table.type) options |= uses_options(p);
+  if (options) {
+    pair_loop<true>(ps, table, dt, pairs);
+  } else {
+    pair_loop<false>(ps, table, dt, pairs);
+  }
+}
+
+void compute_wall_contacts(ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
                            WallContactList& wl, WallSums& sums) {
   for (std::size_t k = 0; k < wl.size(); ++k) {
     const std::int32_t a = wl.p[k];
@@ -108,6 +148,8 @@ void compute_wall_contacts(const ParticleStore& ps, const WallParams& params, co
     wl.T[k] = cj.cross(out.F) + out.Mr;
     wl.Fn[k] = out.Fn;
     wl.kn[k] = out.kn;
+    ps.f[a] += wl.F[k];
+    ps.t[a] += wl.T[k];
     for (int c = 0; c < 3; ++c) sums.force[wk][c].add(-out.F[c]);
     sums.kn[wk].add(out.kn);
     sums.contacts[wk].add(1.0);

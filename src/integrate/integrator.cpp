@@ -7,34 +7,6 @@
 
 namespace dem {
 
-void gather_forces(ParticleStore& ps, const PairList& pairs, const WallContactList& walls, const GatherList& g) {
-  const std::size_t nown = ps.n_owned();
-  for (std::size_t a = 0; a < nown; ++a) {
-    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
-    for (std::int32_t q = g.start[a]; q < g.start[a + 1]; ++q) {
-      const std::int32_t e = g.entry[q];
-      if (e >= 0) {
-        const std::int32_t k = e >> 1;
-        if (!pairs.active[k]) continue;
-        if (e & 1) {
-          F += pairs.F[k];
-          T += pairs.Tj[k];
-        } else {
-          F -= pairs.F[k];
-          T += pairs.Ti[k];
-        }
-      } else {
-        const std::int32_t k = -e - 1;
-        if (!walls.active[k]) continue;
-        F += walls.F[k];
-        T += walls.T[k];
-      }
-    }
-    ps.f[a] = F;
-    ps.t[a] = T;
-  }
-}
-
 namespace {
 inline double damp(double f, double v, double alpha) {
   const double s = v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0);
@@ -42,20 +14,18 @@ inline double damp(double f, double v, double alpha) {
 }
 }  // namespace
 
-void apply_local_damping(ParticleStore& ps, double alpha) {
-  if (alpha == 0.0) return;
-  for (std::size_t a = 0; a < ps.n_owned(); ++a) {
-    for (int c = 0; c < 3; ++c) {
-      ps.f[a][c] = damp(ps.f[a][c], ps.v[a][c], alpha);
-      ps.t[a][c] = damp(ps.t[a][c], ps.w[a][c], alpha);
+void damp_and_integrate(ParticleStore& ps, double alpha, double dt) {
+  const std::size_t n = ps.n_owned();
+  for (std::size_t a = 0; a < n; ++a) {
+    Vec3 F = ps.f[a], T = ps.t[a];
+    if (alpha != 0.0) {
+      for (int c = 0; c < 3; ++c) {
+        F[c] = damp(F[c], ps.v[a][c], alpha);
+        T[c] = damp(T[c], ps.w[a][c], alpha);
+      }
     }
-  }
-}
-
-void integrate(ParticleStore& ps, double dt) {
-  for (std::size_t a = 0; a < ps.n_owned(); ++a) {
-    ps.v[a] += ps.f[a] * (dt / ps.mass[a]);
-    ps.w[a] += ps.t[a] * (dt / ps.inertia[a]);
+    ps.v[a] += F * (dt / ps.mass[a]);
+    ps.w[a] += T * (dt / ps.inertia[a]);
     ps.x[a] += ps.v[a] * dt;
   }
 }

@@ -11,14 +11,14 @@ namespace dem {
 
 void PairList::clear() {
   i.clear(); j.clear(); hist.clear(); active.clear();
-  F.clear(); Ti.clear(); Tj.clear(); Fn.clear(); kn.clear();
+  F.clear(); Fn.clear();
 }
 
 void PairList::resize_results() {
   const std::size_t n = i.size();
   hist.resize(n);
   active.resize(n, 0);
-  F.resize(n); Ti.resize(n); Tj.resize(n); Fn.resize(n); kn.resize(n);
+  F.resize(n); Fn.resize(n);
 }
 
 void WallContactList::clear() {
@@ -153,38 +153,40 @@ void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out) 
   out.resize_results();
 }
 
-void build_gather_list(const ParticleStore& ps, const PairList& pairs, const WallContactList& walls, GatherList& out) {
-  const std::size_t nown = ps.n_owned();
-  out.start.assign(nown + 1, 0);
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    if (static_cast<std::size_t>(pairs.i[k]) < nown) ++out.start[pairs.i[k] + 1];
-    if (static_cast<std::size_t>(pairs.j[k]) < nown) ++out.start[pairs.j[k] + 1];
+void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs) {
+  const std::size_t n = ps.size(), np = pairs.size();
+  if (np == 0) return;
+  // rank of every local particle in global-id order
+  std::vector<std::int32_t> by_id(n), rank(n);
+  std::iota(by_id.begin(), by_id.end(), 0);
+  std::sort(by_id.begin(), by_id.end(), [&](std::int32_t a, std::int32_t b) { return ps.id[a] < ps.id[b]; });
+  for (std::size_t r = 0; r < n; ++r) rank[by_id[r]] = static_cast<std::int32_t>(r);
+  // counting sort by rank of i, then sort each bucket by rank of j
+  std::vector<std::int32_t> start(n + 1, 0), order(np);
+  for (std::size_t k = 0; k < np; ++k) ++start[rank[pairs.i[k]] + 1];
+  for (std::size_t r = 0; r < n; ++r) start[r + 1] += start[r];
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t k = 0; k < np; ++k) order[fill[rank[pairs.i[k]]]++] = static_cast<std::int32_t>(k);
   }
-  for (std::size_t k = 0; k < walls.size(); ++k) ++out.start[walls.p[k] + 1];
-  for (std::size_t a = 0; a < nown; ++a) out.start[a + 1] += out.start[a];
-  out.entry.resize(out.start[nown]);
-  std::vector<std::int32_t> fill(out.start.begin(), out.start.end() - 1);
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const auto kk = static_cast<std::int32_t>(k);
-    if (static_cast<std::size_t>(pairs.i[k]) < nown) out.entry[fill[pairs.i[k]]++] = kk << 1;
-    if (static_cast<std::size_t>(pairs.j[k]) < nown) out.entry[fill[pairs.j[k]]++] = (kk << 1) | 1;
+  for (std::size_t r = 0; r < n; ++r)
+    if (start[r + 1] - start[r] > 1)
+      std::sort(order.begin() + start[r], order.begin() + start[r + 1],
+                [&](std::int32_t a, std::int32_t b) { return rank[pairs.j[a]] < rank[pairs.j[b]]; });
+  std::vector<std::int32_t> ni(np), nj(np);
+  std::vector<ContactHistory> nh(np);
+  std::vector<std::uint8_t> na(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    const std::int32_t o = order[k];
+    ni[k] = pairs.i[o];
+    nj[k] = pairs.j[o];
+    nh[k] = pairs.hist[o];
+    na[k] = pairs.active[o];
   }
-  // Sort each particle's pair entries by partner global id; wall entries follow in wall order.
-  auto partner_id = [&](std::int32_t e) {
-    const std::int32_t k = e >> 1;
-    return ps.id[(e & 1) ? pairs.i[k] : pairs.j[k]];
-  };
-  for (std::size_t a = 0; a < nown; ++a) {
-    std::sort(out.entry.begin() + out.start[a], out.entry.begin() + fill[a],
-              [&](std::int32_t x, std::int32_t y) { return partner_id(x) < partner_id(y); });
-  }
-  // walls: list is built particle-major in wall order, but sort to be safe
-  std::vector<std::int32_t> wk(walls.size());
-  std::iota(wk.begin(), wk.end(), 0);
-  std::stable_sort(wk.begin(), wk.end(), [&](std::int32_t x, std::int32_t y) {
-    return walls.p[x] != walls.p[y] ? walls.p[x] < walls.p[y] : walls.wall[x] < walls.wall[y];
-  });
-  for (std::int32_t k : wk) out.entry[fill[walls.p[k]]++] = -(k + 1);
+  pairs.i.swap(ni);
+  pairs.j.swap(nj);
+  pairs.hist.swap(nh);
+  pairs.active.swap(na);
 }
 
 double max_displacement(const ParticleStore& ps) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "dem/core/error.hpp"
+#include "dem/particles/space_filling.hpp"
 
 namespace dem {
 
@@ -182,6 +183,17 @@ Sample generate_sample(const SampleSpec& spec) {
                        std::to_string(s.particles.size()) + " without overlap after " + std::to_string(max_attempts) +
                        " attempts; lower 'sample.placement_radius_factor' (now " + std::to_string(f) + ")");
   }
+  // ids along a Morton curve of the placed positions (id order = spatial order)
+  std::vector<Vec3> pos;
+  pos.reserve(s.particles.size());
+  for (const auto& p : s.particles) pos.push_back(p.x);
+  const auto perm = morton_order(pos);
+  std::vector<GeneratedParticle> out(s.particles.size());
+  for (std::size_t k = 0; k < perm.size(); ++k) {
+    out[k] = s.particles[perm[k]];
+    out[k].id = static_cast<ParticleId>(k);
+  }
+  s.particles = std::move(out);
   return s;
 }
 

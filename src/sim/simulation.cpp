@@ -77,26 +77,15 @@ void Simulation::zero_velocities() {
   }
 }
 
-void Simulation::sort_owned_spatially() {
+void Simulation::sort_owned_by_id() {
   const std::size_t n = ps_.n_owned();
   if (n < 2) return;
-  const CellGrid& g = domain_.grid();
-  // sub-cells of about one small-particle diameter inside each decomposition cell
-  const double h = std::max(s_.skin + 2.0 * r_max_ / 3.0, 1e-9);
-  Vec3 lo = ps_.x[0], hi = ps_.x[0];
-  for (std::size_t a = 0; a < n; ++a) { lo = lo.cwiseMin(ps_.x[a]); hi = hi.cwiseMax(ps_.x[a]); }
-  (void)g;
-  int dim[3];
-  for (int c = 0; c < 3; ++c) dim[c] = std::max(1, static_cast<int>((hi[c] - lo[c]) / h) + 1);
-  std::vector<std::int64_t> key(n);
-  for (std::size_t a = 0; a < n; ++a) {
-    int c[3];
-    for (int q = 0; q < 3; ++q) c[q] = std::clamp(static_cast<int>((ps_.x[a][q] - lo[q]) / h), 0, dim[q] - 1);
-    key[a] = (static_cast<std::int64_t>(c[0]) * dim[1] + c[1]) * dim[2] + c[2];
-  }
+  bool sorted = true;
+  for (std::size_t a = 1; a < n && sorted; ++a) sorted = ps_.id[a - 1] < ps_.id[a];
+  if (sorted) return;
   std::vector<std::int32_t> perm(n);
   std::iota(perm.begin(), perm.end(), 0);
-  std::stable_sort(perm.begin(), perm.end(), [&](std::int32_t a, std::int32_t b) { return key[a] < key[b]; });
+  std::sort(perm.begin(), perm.end(), [&](std::int32_t a, std::int32_t b) { return ps_.id[a] < ps_.id[b]; });
   ps_.permute_owned(perm);
 }
 
@@ -134,7 +123,7 @@ void Simulation::rebuild() {
     }
     // 3. migration of particles and their contact history
     domain_.migrate(ps_, hist_, repartition);
-    sort_owned_spatially();
+    sort_owned_by_id();
     for (std::size_t a = 0; a < ps_.n_owned(); ++a) ps_.x_ref[a] = ps_.x[a];
   }
   {
@@ -145,8 +134,8 @@ void Simulation::rebuild() {
     StageTimers::Scope t(timers_, Stage::Neighbor);
     build_pair_list(ps_, s_.skin, pairs_);
     build_wall_list(ps_, walls_, s_.skin, wall_list_);
+    sort_pairs_by_id(ps_, pairs_);
     hist_.attach(ps_, pairs_, wall_list_);
-    build_gather_list(ps_, pairs_, wall_list_, gather_);
   }
   walls_ref_ = walls_.pos;
   rebuild_pending_ = false;
@@ -205,10 +194,6 @@ void Simulation::step(Controller& ctrl) {
     compute_wall_contacts(ps_, s_.wall_params, walls_, s_.dt, wall_list_, wall_sums_);
   }
   SyncData d;
-  {
-    StageTimers::Scope t(timers_, Stage::Integrate);
-    gather_forces(ps_, pairs_, wall_list_, gather_);
-  }
   if (flags_.measure) {
     StageTimers::Scope t(timers_, Stage::Stats);
     measure(d);
@@ -219,8 +204,7 @@ void Simulation::step(Controller& ctrl) {
   }
   {
     StageTimers::Scope t(timers_, Stage::Integrate);
-    apply_local_damping(ps_, s_.local_damping);
-    integrate(ps_, s_.dt);
+    damp_and_integrate(ps_, s_.local_damping, s_.dt);
     d.max_disp = max_displacement(ps_);
   }
   // ---- wall sync: ONE reduce to rank 0, the controller there, ONE broadcast

@@ -12,16 +12,19 @@ namespace dem {
 class ParticleStore;
 
 /// Evaluate every pair: geometry and relative motion from i's (lower id's) side, history update,
-/// results F (on j), Ti, Tj, Fn, kn. A pair that separates loses its history (SPEC §2).
-void compute_pair_contacts(const ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
+/// results F (force on j) and Fn per pair. A pair that separates loses its history (SPEC §2).
+/// Sets ps.f and ps.t of every local particle to the sum of its pair forces and torques, added in
+/// pair-list order (partner-id order, see PairList).
+void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
 
 /// Parameters of each of the six walls (wall-particle column of Table 2; the platen-friction
 /// effect may give the x walls their own friction).
 using WallParams = std::array<ContactParams, kNumWalls>;
 
-/// Evaluate every particle-wall candidate and add each active contact's force on the wall and its
+/// Evaluate every particle-wall candidate: add each active contact's force and torque to its
+/// particle (after the pair contributions, in wall order) and its force on the wall and its
 /// stiffness to `sums` (exact sums).
-void compute_wall_contacts(const ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
+void compute_wall_contacts(ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
                            WallContactList& wl, WallSums& sums);
 
 /// List the owned particles within R + skin of each wall (called at a neighbour rebuild).

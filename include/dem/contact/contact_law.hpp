@@ -118,17 +118,61 @@ inline bool contact_active(const ContactParams& p, const ContactGeom& geo, bool 
   return Fc > 0.0 && linear_kn(p.E_star, geo.r_area, geo.L) * geo.g > -Fc;
 }
 
+/// Whether a parameter set uses any optional part (dashpots, effects); the kernels run the plain
+/// paper law without those branches otherwise.
+inline bool uses_options(const ContactParams& p) {
+  return p.normal != NormalModel::Linear || p.beta_n > 0 || p.beta_s > 0 || p.stiff_c > 0 || p.cohesion_F > 0 ||
+         p.cohesion_gamma > 0;
+}
+
 /// The law: normal force (eq 1), incremental shear with slip (eq 1), rolling moment (eqs 2-5),
-/// optional dashpots and effects. Updates the history h in place. Call only for active contacts.
-inline ContactOutput contact_law(const ContactParams& p, const ContactGeom& geo, const ContactKinematics& kin,
-                                 double dt, ContactHistory& h) {
+/// optional dashpots and effects (Options = true). Updates the history h in place. Call only for
+/// active contacts. With Options = false the optional parts are compiled out (same arithmetic
+/// for the paper's law, bit for bit).
+namespace detail {
+/// Rotate (ax, ay, az) onto the plane normal to n keeping its magnitude (scalar form of
+/// rotate_onto_plane, for the kernels).
+[[gnu::always_inline]] inline void rotate_onto_plane_s(double& ax, double& ay, double& az, double nx, double ny,
+                                                        double nz) {
+  const double a2 = ax * ax + ay * ay + az * az;
+  if (a2 == 0.0) return;
+  const double an = ax * nx + ay * ny + az * nz;
+  const double px = ax - an * nx, py = ay - an * ny, pz = az - an * nz;
+  const double p2 = px * px + py * py + pz * pz;
+  if (p2 > 0.0) {
+    const double s = std::sqrt(a2 / p2);
+    ax = px * s;
+    ay = py * s;
+    az = pz * s;
+  } else {
+    ax = ay = az = 0.0;
+  }
+}
+/// Cap the magnitude of (ax, ay, az) at limit; true when it was capped.
+[[gnu::always_inline]] inline bool cap_s(double& ax, double& ay, double& az, double limit) {
+  const double a2 = ax * ax + ay * ay + az * az;
+  if (a2 > limit * limit) {
+    const double s = limit > 0.0 ? limit / std::sqrt(a2) : 0.0;
+    ax *= s;
+    ay *= s;
+    az *= s;
+    return true;
+  }
+  return false;
+}
+}  // namespace detail
+
+template <bool Options = true>
+[[gnu::always_inline]] inline ContactOutput contact_law(const ContactParams& p, const ContactGeom& geo,
+                                                         const ContactKinematics& kin, double dt, ContactHistory& h) {
+  // Written component by component: this is the hot loop of the solver.
   ContactOutput out;
-  const Vec3& n = geo.n;
+  const double nx = geo.n.x(), ny = geo.n.y(), nz = geo.n.z();
   const double g = geo.g;
   // ---- normal (eq 1: Fn = kn g), stiffness from the deformability method
-  double kn_lin = linear_kn(p.E_star, geo.r_area, geo.L);
+  const double kn_lin = linear_kn(p.E_star, geo.r_area, geo.L);
   double Fn, kn_tan, ks;
-  if (p.normal == NormalModel::HertzMindlin) {
+  if (Options && p.normal == NormalModel::HertzMindlin) {
     // Hertz-Mindlin (SPEC §8): Fn = 4/3 E_eff sqrt(Rbar) g^1.5, kt = 8 G_eff sqrt(Rbar g).
     const double a = std::sqrt(geo.R_eff * std::max(g, 0.0));
     Fn = 4.0 / 3.0 * p.hz_E_eff * a * std::max(g, 0.0);
@@ -138,40 +182,59 @@ inline ContactOutput contact_law(const ContactParams& p, const ContactGeom& geo,
     Fn = kn_lin * g;
     kn_tan = kn_lin;
     ks = kn_lin / p.kappa;
-    if (p.stiff_c > 0.0 && g > 0.0) {
+    if (Options && p.stiff_c > 0.0 && g > 0.0) {
       // Rubber strain-stiffening (SPEC §8): Fn = kn g (1 + c (g/Rbar)^m).
       const double s = p.stiff_c * std::pow(g / geo.R_eff, p.stiff_m);
       Fn = kn_lin * g * (1.0 + s);
       kn_tan = kn_lin * (1.0 + (p.stiff_m + 1.0) * s);
     }
   }
-  const double Fc = (p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0) ? pull_off_force(p, geo.R_eff) : 0.0;
+  const double Fc = (Options && (p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0)) ? pull_off_force(p, geo.R_eff) : 0.0;
   const double Fn_slip = std::max(Fn + Fc, 0.0);  // normal load the friction limits see
 
   // ---- normal dashpot (optional): c = 2 beta sqrt(m* k)
-  const double vn = kin.v_rel.dot(n);  // > 0: separating
+  const double vx = kin.v_rel.x(), vy = kin.v_rel.y(), vz = kin.v_rel.z();
+  const double vn = vx * nx + vy * ny + vz * nz;  // > 0: separating
   double Fn_tot = Fn;
-  if (p.beta_n > 0.0) Fn_tot -= 2.0 * p.beta_n * std::sqrt(geo.m_eff * kn_tan) * vn;
-  Fn_tot = std::max(Fn_tot, -Fc);  // no tension beyond the pull-off force
+  if (Options) {
+    if (p.beta_n > 0.0) Fn_tot -= 2.0 * p.beta_n * std::sqrt(geo.m_eff * kn_tan) * vn;
+    Fn_tot = std::max(Fn_tot, -Fc);  // no tension beyond the pull-off force
+  }
 
-  // ---- shear (eq 1, incremental): rotate history, Fs -= ks dDelta_s, Coulomb slip
-  const Vec3 vt = kin.v_rel - vn * n;
-  rotate_onto_plane(h.Fs, n);
-  h.Fs -= ks * dt * vt;
-  out.sliding = cap_magnitude(h.Fs, p.mu * Fn_slip);
-  Vec3 Fs_tot = h.Fs;
-  if (p.beta_s > 0.0 && !out.sliding) Fs_tot -= 2.0 * p.beta_s * std::sqrt(geo.m_eff * ks) * vt;
+  // ---- shear (eq 1, incremental): rotate history onto the tangent plane, Fs -= ks dDelta_s, slip
+  const double vtx = vx - vn * nx, vty = vy - vn * ny, vtz = vz - vn * nz;
+  double fsx = h.Fs.x(), fsy = h.Fs.y(), fsz = h.Fs.z();
+  detail::rotate_onto_plane_s(fsx, fsy, fsz, nx, ny, nz);
+  const double ksdt = ks * dt;
+  fsx -= ksdt * vtx;
+  fsy -= ksdt * vty;
+  fsz -= ksdt * vtz;
+  out.sliding = detail::cap_s(fsx, fsy, fsz, p.mu * Fn_slip);
+  h.Fs = Vec3(fsx, fsy, fsz);
+  double ftx = fsx, fty = fsy, ftz = fsz;
+  if (Options && p.beta_s > 0.0 && !out.sliding) {
+    const double c = 2.0 * p.beta_s * std::sqrt(geo.m_eff * ks);
+    ftx -= c * vtx;
+    fty -= c * vty;
+    ftz -= c * vtz;
+  }
 
   // ---- rolling (eqs 2-5): kr = ks Rbar^2, bend rotation only, limit mu_r Rbar Fn
   if (p.mu_r > 0.0) {
-    const Vec3 dtheta = (kin.w_rel - kin.w_rel.dot(n) * n) * dt;
-    rotate_onto_plane(h.Mr, n);
-    h.Mr -= ks * geo.R_eff * geo.R_eff * dtheta;
-    cap_magnitude(h.Mr, p.mu_r * geo.R_eff * Fn_slip);
+    const double wx = kin.w_rel.x(), wy = kin.w_rel.y(), wz = kin.w_rel.z();
+    const double wn = wx * nx + wy * ny + wz * nz;
+    double mx = h.Mr.x(), my = h.Mr.y(), mz = h.Mr.z();
+    detail::rotate_onto_plane_s(mx, my, mz, nx, ny, nz);
+    const double krdt = ks * geo.R_eff * geo.R_eff * dt;
+    mx -= krdt * (wx - wn * nx);
+    my -= krdt * (wy - wn * ny);
+    mz -= krdt * (wz - wn * nz);
+    detail::cap_s(mx, my, mz, p.mu_r * geo.R_eff * Fn_slip);
+    h.Mr = Vec3(mx, my, mz);
   } else {
     h.Mr.setZero();
   }
-  out.F = Fn_tot * n + Fs_tot;
+  out.F = Vec3(Fn_tot * nx + ftx, Fn_tot * ny + fty, Fn_tot * nz + ftz);
   out.Mr = h.Mr;
   out.Fn = Fn;
   out.kn = kn_tan;

@@ -9,16 +9,10 @@ namespace dem {
 
 class ParticleStore;
 
-/// Sum each owned particle's contact forces and torques in its gather order (partner id, then
-/// walls), so the sum is the same on any rank count. Writes ps.f and ps.t.
-void gather_forces(ParticleStore& ps, const PairList& pairs, const WallContactList& walls, const GatherList& g);
-
-/// PFC local damping per degree of freedom: F_i <- F_i - alpha |F_i| sign(v_i), the same for
-/// torques with w (SPEC §2).
-void apply_local_damping(ParticleStore& ps, double alpha);
-
-/// Advance velocities, spins and positions of the owned particles by dt.
-void integrate(ParticleStore& ps, double dt);
+/// PFC local damping per degree of freedom, F_i <- F_i - alpha |F_i| sign(v_i) and the same for
+/// torques with w (SPEC §2), then the central-difference update of the owned particles (SPEC §3).
+/// ps.f and ps.t (the contact sums) are left untouched.
+void damp_and_integrate(ParticleStore& ps, double alpha, double dt);
 
 /// Largest normal stiffness a particle of radius R and material m can see: its own material
 /// (partner of the same radius, the maximiser of kn = E* pi min(R1,R2)^2/(R1+R2)), the other

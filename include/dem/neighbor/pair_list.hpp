@@ -1,6 +1,7 @@
 #pragma once
 /// Verlet pair list with contact history stored beside the pairs (no hash look-up in the hot
-/// loop), the per-particle gather order, and the skin monitor.
+/// loop), ordered so that the kernel's accumulation order is fixed by global ids, and the skin
+/// monitor.
 ///
 /// A pair is listed once per rank that owns at least one of its particles: owned-owned pairs
 /// once, owned-ghost pairs on both ranks (each computes it from the lower id's side, with
@@ -16,16 +17,19 @@ namespace dem {
 class ParticleStore;
 
 /// Pairs (i, j) of local indices with id[i] < id[j], their history and last results.
+///
+/// Order (sort_pairs_by_id): by (id[i], id[j]). The kernel adds each pair's force to j and its
+/// opposite to i in list order, so every particle receives its contributions in the order of its
+/// partners' global ids: first the partners with smaller ids (the particle is j), then the larger
+/// ones (it is i). The sum is therefore the same on any rank and with any local storage order
+/// (ARCHITECTURE principle 6).
 struct PairList {
   std::vector<std::int32_t> i, j;
   std::vector<ContactHistory> hist;
   std::vector<std::uint8_t> active;  ///< contact active (history valid)
   // results of the last contact-kernel call (valid where active)
   std::vector<Vec3> F;    ///< force on j [N]
-  std::vector<Vec3> Ti;   ///< torque on i [N m]
-  std::vector<Vec3> Tj;   ///< torque on j [N m]
   std::vector<double> Fn; ///< elastic normal force [N]
-  std::vector<double> kn; ///< tangent normal stiffness [N/m]
 
   std::size_t size() const { return i.size(); }
   void clear();
@@ -53,17 +57,11 @@ void build_pair_list(const ParticleStore& ps, double skin, PairList& out, Neighb
 /// Brute-force O(N^2) reference with the same rule (tests).
 void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out);
 
-/// Gather order of every owned particle: its pair entries sorted by partner global id, then its
-/// wall entries in wall order. This fixes the summation order of each particle's force and
-/// torque, so the result does not depend on the decomposition (ARCHITECTURE principle 6).
-struct GatherList {
-  std::vector<std::int32_t> start;  ///< size n_owned + 1
-  /// entry >= 0: pair k = entry >> 1, side = entry & 1 (0: particle is i, 1: particle is j);
-  /// entry < 0: wall contact number -entry - 1.
-  std::vector<std::int32_t> entry;
-};
+/// Reorder the pairs by (id[i], id[j]) (counting sort on the id rank of i, then by j).
+void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs);
 
-/// Particle-wall candidates: owned particles within R + skin of a wall at the rebuild.
+/// Particle-wall candidates: owned particles within R + skin of a wall at the rebuild, ordered by
+/// particle then wall (the kernel adds them after all pair contributions, in that order).
 struct WallContactList {
   std::vector<std::int32_t> p;       ///< local particle index
   std::vector<std::uint8_t> wall;    ///< wall index 0..5
@@ -76,8 +74,6 @@ struct WallContactList {
   void clear();
   void resize_results();
 };
-
-void build_gather_list(const ParticleStore& ps, const PairList& pairs, const WallContactList& walls, GatherList& out);
 
 /// Largest displacement of an owned particle since its x_ref (the last rebuild) [m].
 double max_displacement(const ParticleStore& ps);

@@ -73,7 +73,8 @@ double porosity_for_rc(const Table2D& table, double rc_pct);
 
 /// Particle counts and sizes only (no placement): what generation at this spec draws.
 Sample draw_sizes(const SampleSpec& spec);
-/// Sizes and positions (random sequential addition at placement_factor x radius).
+/// Sizes and positions (random sequential addition at placement_factor x radius); ids are then
+/// assigned along a Morton curve of the positions.
 Sample generate_sample(const SampleSpec& spec);
 
 }  // namespace dem

@@ -2,8 +2,8 @@
 /// The Simulation owns the parts and advances them. step() reads as the list of named stages of
 /// one time step (ARCHITECTURE principle 2):
 ///
-///   rebuild_or_forward → pair_contacts → wall_contacts → gather_forces → [measure] → [observe]
-///   → local_damping → integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast)
+///   rebuild_or_forward → pair_contacts → wall_contacts → [measure] → [observe]
+///   → damp_and_integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast)
 ///   → move_walls
 ///
 /// What a test stage does (servo, constant-rate platens, stop criteria, output schedule) lives in
@@ -148,7 +148,9 @@ class Simulation {
  private:
   void rebuild();
   void measure(SyncData& d) const;
-  void sort_owned_spatially();
+  /// Owned particles in id order: ids follow a space-filling curve (generation), so this is also
+  /// a spatial order for the caches.
+  void sort_owned_by_id();
 
   Comm comm_;
   SimSettings s_;
@@ -156,7 +158,6 @@ class Simulation {
   ParticleStore ps_;
   PairList pairs_;
   WallContactList wall_list_;
-  GatherList gather_;
   HistoryMap hist_;
   Walls walls_;
   std::array<double, kNumWalls> walls_ref_{};  ///< wall positions at the last rebuild

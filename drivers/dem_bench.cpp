@@ -1,0 +1,151 @@
+// dem_bench: throughput of the solver on a given packing (benchmark, not a test).
+//
+//   mpirun -n N dem_bench --packing packing.data --walls walls.txt [--steps 2000] [--settle 2000]
+//          [--dt 1e-6] [--skin 1.5e-4] [--platen-speed 0.02] [--set contact.ss.mu=0.3 ...]
+//
+// The workload of ../shared/peers: the x walls move inward at --platen-speed each, the lateral
+// walls stand still; Table 2 contact parameters (config defaults, --set to change) and PFC local
+// damping. Prints particle-steps/s, time per stage, imbalance, ghosts, communication volume and
+// memory, one "key = value" per line (tools/bench/ parses them).
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "dem/config/config.hpp"
+#include "dem/core/error.hpp"
+#include "dem/io/packing.hpp"
+#include "dem/parallel/comm.hpp"
+#include "dem/particles/space_filling.hpp"
+#include "dem/sim/simulation.hpp"
+
+namespace {
+
+class Platens : public dem::Controller {
+ public:
+  explicit Platens(double v) : v_(v) {}
+  void control(const dem::SyncData&, const dem::Walls&, long, double, std::array<double, dem::kNumWalls>& vel,
+               dem::StepFlags& f) override {
+    vel.fill(0.0);
+    vel[0] = v_;
+    vel[1] = -v_;
+    f = dem::StepFlags{};
+  }
+ private:
+  double v_;
+};
+
+long rss_hwm_kib() {
+  std::ifstream in("/proc/self/status");
+  std::string k;
+  while (in >> k) {
+    if (k == "VmHWM:") {
+      long v;
+      in >> v;
+      return v;
+    }
+  }
+  return -1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  dem::MpiEnv env(argc, argv);
+  const dem::Comm world = dem::Comm::world();
+  CLI::App app{"DEM throughput benchmark on a packing shared with the peer codes"};
+  std::string packing, walls_file, method = "cartesian";
+  long steps = 2000, settle = 2000;
+  double dt = 1e-6, skin = 1.5e-4, vplaten = 0.02, damping = -1;
+  std::vector<std::string> sets;
+  std::vector<int> rubber_types;
+  app.add_option("--packing", packing, "LAMMPS data file (atom style sphere)")->required();
+  app.add_option("--walls", walls_file, "walls file: xlo xhi ylo yhi zlo zhi")->required();
+  app.add_option("--steps", steps, "timed steps");
+  app.add_option("--settle", settle, "untimed steps before timing (friction and rolling on)");
+  app.add_option("--dt", dt, "time step [s]");
+  app.add_option("--skin", skin, "Verlet skin [m]");
+  app.add_option("--platen-speed", vplaten, "speed of each x wall towards the sample [m/s]");
+  app.add_option("--damping", damping, "local damping (default: config integration.local_damping)");
+  app.add_option("--decomposition", method, "cartesian or metis");
+  app.add_option("--rubber-types", rubber_types, "atom types that are rubber");
+  app.add_option("--set", sets, "config override section.key=value");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    dem::Config cfg;
+    for (const auto& s : sets) cfg.set_override(s);
+    dem::Packing pk = dem::read_lammps_data(packing, rubber_types);
+    {
+      // our ids follow a space-filling curve (as at generation); the file's order is random
+      std::vector<dem::Vec3> pos;
+      for (const auto& p : pk.particles) pos.push_back(p.x);
+      const auto perm = dem::morton_order(pos);
+      std::vector<dem::Simulation::InitialParticle> v(perm.size());
+      for (std::size_t k = 0; k < perm.size(); ++k) {
+        v[k] = pk.particles[perm[k]];
+        v[k].id = static_cast<dem::ParticleId>(k + 1);
+      }
+      pk.particles.swap(v);
+    }
+    const dem::Walls walls = dem::read_walls_file(walls_file);
+    dem::SimSettings s;
+    s.dt = dt;
+    s.skin = skin;
+    s.local_damping = damping >= 0 ? damping : cfg.get_real("integration.local_damping");
+    s.table = dem::ContactTable::from_config(cfg);
+    s.wall_params.fill(s.table[dem::ContactType::Wall]);
+    s.decomposition = method;
+    dem::Simulation sim(world, s);
+    sim.initialize(pk.particles, walls);
+    Platens settle_ctrl(0.0), ctrl(vplaten);
+    for (long k = 0; k < settle; ++k) sim.step(settle_ctrl);
+    sim.timers().reset();
+    const long rebuilds0 = sim.rebuilds();
+    world.barrier();
+    const auto t0 = std::chrono::steady_clock::now();
+    for (long k = 0; k < steps; ++k) sim.step(ctrl);
+    world.barrier();
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // per-rank figures
+    const auto& ps = sim.particles();
+    const long n_own = static_cast<long>(ps.n_owned()), n_ghost = static_cast<long>(ps.n_ghost());
+    const long n_pairs = static_cast<long>(sim.pairs().size());
+    long n_active = 0;
+    for (std::size_t k = 0; k < sim.pairs().size(); ++k) n_active += sim.pairs().active[k];
+    const long N = world.sum(n_own);
+    const long max_own = world.max(n_own);
+    const long cost = n_own + n_pairs, max_cost = world.max(cost), tot_cost = world.sum(cost);
+    const long hwm = rss_hwm_kib(), hwm_max = world.max(hwm), hwm_sum = world.sum(hwm);
+    std::vector<double> stage(static_cast<int>(dem::Stage::kCount));
+    for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
+      stage[k] = sim.timers().get(static_cast<dem::Stage>(k));
+    const auto stage_max = world.max(stage);
+    const long fwd_bytes = world.sum(sim.domain().stats().forward_bytes);
+    const long msgs = world.sum(sim.domain().stats().messages);
+    const long ghosts = world.sum(n_ghost);
+    const long pairs_all = world.sum(n_pairs), active_all = world.sum(n_active);
+    if (world.is_master()) {
+      std::printf("particles = %ld\nranks = %d\nsteps = %ld\nseconds = %.4f\n", N, world.size(), steps, secs);
+      std::printf("particle_steps_per_s = %.4e\n", static_cast<double>(N) * steps / secs);
+      std::printf("particle_steps_per_s_per_rank = %.4e\n", static_cast<double>(N) * steps / secs / world.size());
+      std::printf("rebuilds = %ld\n", sim.rebuilds() - rebuilds0);
+      std::printf("pairs_listed = %ld\nactive_contacts = %ld\nZ = %.4f\n", pairs_all, active_all,
+                  2.0 * active_all / static_cast<double>(N));
+      std::printf("imbalance_particles = %.4f\nimbalance_cost = %.4f\n", max_own / (static_cast<double>(N) / world.size()),
+                  max_cost / (static_cast<double>(tot_cost) / world.size()));
+      std::printf("ghosts_total = %ld\nforward_bytes_per_step = %ld\nmessages_per_step = %ld\n", ghosts, fwd_bytes,
+                  2 * msgs);
+      for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
+        std::printf("time_%s = %.4f\n", std::string(dem::kStageNames[k]).c_str(), stage_max[k]);
+      std::printf("rss_max_rank_kib = %ld\nrss_sum_kib = %ld\nbytes_per_particle = %.1f\n", hwm_max, hwm_sum,
+                  hwm_sum * 1024.0 / static_cast<double>(N));
+      std::printf("wall_stress_x_kPa = %.4f\n", dem::axis_stress(sim.walls(), sim.last_sync().walls, 0) / 1e3);
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    if (world.is_master()) std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+}
