@@ -26,23 +26,59 @@ TensorSummary summarize_tensor(const std::array<double, 9>& t) {
   return s;
 }
 
-std::pair<double, double> fit_eq17(const std::vector<double>& x, const std::vector<double>& pdf) {
-  double sxa = 0, sxx = 0, slb = 0, sll = 0;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    if (!(pdf[k] > 0) || !(x[k] > 0)) continue;
+namespace {
+/// Weighted least squares y = a + s t over the points with w > 0; false with < 2 distinct t.
+bool weighted_line(const std::vector<double>& t, const std::vector<double>& y, const std::vector<double>& w,
+                   double& a, double& slope) {
+  double sw = 0, st = 0, sy = 0;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    sw += w[k];
+    st += w[k] * t[k];
+    sy += w[k] * y[k];
+  }
+  if (t.size() < 2 || !(sw > 0)) return false;
+  const double tm = st / sw, ym = sy / sw;
+  double stt = 0, sty = 0;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    stt += w[k] * (t[k] - tm) * (t[k] - tm);
+    sty += w[k] * (t[k] - tm) * (y[k] - ym);
+  }
+  if (!(stt > 0)) return false;
+  slope = sty / stt;
+  a = ym - slope * tm;
+  return true;
+}
+}  // namespace
+
+Eq17Fit fit_eq17(const std::vector<double>& x, const std::vector<double>& pdf) {
+  // eq 17: strong part (x > 1) ln P = ln kA - A x; weak part (0 < x <= 1) ln P = ln kB + B ln x.
+  std::vector<double> ta, ya, wa, tb, yb, wb;
+  for (std::size_t k = 0; k < x.size() && k < pdf.size(); ++k) {
+    if (!(pdf[k] > 0) || !(x[k] > 0) || !std::isfinite(pdf[k])) continue;
     const double lp = std::log(pdf[k]);
     if (x[k] > 1.0) {
-      sxa += x[k] * lp;
-      sxx += x[k] * x[k];
+      ta.push_back(x[k]);
+      ya.push_back(lp);
+      wa.push_back(pdf[k]);  // weight ~ counts (Poisson variance of ln count = 1/count)
     } else {
-      const double lx = std::log(x[k]);
-      slb += lx * lp;
-      sll += lx * lx;
+      tb.push_back(std::log(x[k]));
+      yb.push_back(lp);
+      wb.push_back(pdf[k]);
     }
   }
-  const double A = sxx > 0 ? -sxa / sxx : 0.0;
-  const double B = sll > 0 ? slb / sll : 0.0;
-  return {A, B};
+  Eq17Fit f;
+  double a = 0, s = 0;
+  if (weighted_line(ta, ya, wa, a, s)) {
+    f.A = -s;
+    f.kA = std::exp(a);
+    f.bins_A = static_cast<int>(ta.size());
+  }
+  if (weighted_line(tb, yb, wb, a, s)) {
+    f.B = s;
+    f.kB = std::exp(a);
+    f.bins_B = static_cast<int>(tb.size());
+  }
+  return f;
 }
 
 namespace {
@@ -91,6 +127,24 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
   out.mean_ft = out.Nc > 0 ? g1[P1_SFT].value() / out.Nc : 0.0;
   for (int k = 0; k < 9; ++k) out.lw_stress[k] = volume > 0 ? g1[P1_COUNT + k].value() / volume : 0.0;
 
+  // Strong contact (SPEC §6, paper §3.2.2): fn > <fn> over all contacts, decided exactly in the
+  // fixed-point representation: fn > S/N  <=>  fn_fix > floor(S_fix / N) (N > 0, integers), so
+  // equal forces are never "above their mean" through a rounding of S/N, on any rank count.
+  const FixedSum::Int n_contacts = g1[P1_N].raw() >> FixedSum::kFracBits;
+  FixedSum::Int fn_floor_mean = 0;
+  if (n_contacts > 0) {
+    const FixedSum::Int sfn = g1[P1_SFN].raw();
+    fn_floor_mean = sfn / n_contacts;
+    if (sfn % n_contacts != 0 && sfn < 0) --fn_floor_mean;  // floor, not truncation
+  }
+  auto is_strong = [&](double fn) { return n_contacts > 0 && FixedSum(fn).raw() > fn_floor_mean; };
+  // PDF bin of x = f/<f>: [k dx, (k+1) dx), nb = overflow (x >= pdf_max), x < 0 -> bin 0
+  auto bin_of = [](double x, double dx, int nb) {
+    const double u = std::floor(x / dx);
+    if (!(u >= 0)) return 0;
+    return u >= nb ? nb : static_cast<int>(u);
+  };
+
   // ---- pass 2: strong/weak classification, fabric sums, histograms (exact / integer)
   const int nb = s.pdf_bins;
   const double dx = s.pdf_max / nb;
@@ -98,7 +152,7 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
   const int off_fab = S_COUNT, off_hn = off_fab + 27, off_ht = off_hn + nb + 1;
   std::vector<FixedSum> p2(off_ht + nb + 1);
   for (const auto& c : net.contacts) {
-    const bool strong = c.fn > out.mean_fn;
+    const bool strong = is_strong(c.fn);
     if (strong) {
       p2[S_N].add(1.0);
       p2[c.type == ContactType::SandSand ? S_NSS : (c.type == ContactType::RubberSand ? S_NRS : S_NRR)].add(1.0);
@@ -109,14 +163,8 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
         p2[off_fab + 3 * i + j].add(nn);                        // all
         p2[off_fab + (strong ? 9 : 18) + 3 * i + j].add(nn);    // strong / weak
       }
-    if (out.mean_fn > 0) {
-      const int b = static_cast<int>(std::floor(c.fn / out.mean_fn / dx));
-      p2[off_hn + std::clamp(b, 0, nb)].add(1.0);  // bin nb = overflow
-    }
-    if (out.mean_ft > 0) {
-      const int b = static_cast<int>(std::floor(c.ft.norm() / out.mean_ft / dx));
-      p2[off_ht + std::clamp(b, 0, nb)].add(1.0);
-    }
+    if (out.mean_fn > 0) p2[off_hn + bin_of(c.fn / out.mean_fn, dx, nb)].add(1.0);  // bin nb = overflow
+    if (out.mean_ft > 0) p2[off_ht + bin_of(c.ft.norm() / out.mean_ft, dx, nb)].add(1.0);
   }
   const auto g2 = comm.sum(p2);
   const double ns = g2[S_N].value();
@@ -144,9 +192,11 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
   }
   out.pdf_fn_overflow = out.Nc > 0 ? g2[off_hn + nb].value() / out.Nc : 0.0;
   out.pdf_ft_overflow = out.Nc > 0 ? g2[off_ht + nb].value() / out.Nc : 0.0;
-  const auto [A, B] = fit_eq17(out.pdf_x, out.pdf_fn);
-  out.fit_A = A;
-  out.fit_B = B;
+  const Eq17Fit fit = fit_eq17(out.pdf_x, out.pdf_fn);  // eq 17
+  out.fit_A = fit.A;
+  out.fit_B = fit.B;
+  out.fit_kA = fit.kA;
+  out.fit_kB = fit.kB;
   return out;
 }
 
@@ -155,7 +205,8 @@ std::vector<std::pair<std::string, double>> MicroStats::columns() const {
       {"Nc", Nc}, {"Nc_ss", Nc_ss}, {"Nc_rs", Nc_rs}, {"Nc_rr", Nc_rr}, {"N0", N0}, {"N1", N1},
       {"Zm", Zm}, {"Zss", Zss}, {"Zrs", Zrs}, {"Zrr", Zrr}, {"mean_fn", mean_fn}, {"mean_ft", mean_ft},
       {"strong_ratio", strong_ratio}, {"strong_ratio_ss", strong_ratio_ss}, {"strong_ratio_rs", strong_ratio_rs},
-      {"strong_ratio_rr", strong_ratio_rr}, {"pdf_fit_A", fit_A}, {"pdf_fit_B", fit_B}};
+      {"strong_ratio_rr", strong_ratio_rr}, {"pdf_fit_A", fit_A}, {"pdf_fit_B", fit_B},
+      {"pdf_fit_kA", fit_kA}, {"pdf_fit_kB", fit_kB}};
   auto tens = [&](const std::string& p, const TensorSummary& t) {
     c.push_back({p + "_1", t.diag[0]});
     c.push_back({p + "_2", t.diag[1]});

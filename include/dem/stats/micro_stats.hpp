@@ -64,14 +64,17 @@ struct MicroStats {
   double Zm = 0, Zss = 0, Zrs = 0, Zrr = 0;
   // forces
   double mean_fn = 0, mean_ft = 0;  ///< <fn>, <|ft|> over all pp contacts [N]
-  // strong contacts: fn > <fn>
+  // strong contacts: fn > <fn>, <fn> over ALL pp contacts (SPEC §6, paper §3.2.2), decided exactly
   double strong_ratio = 0, strong_ratio_ss = 0, strong_ratio_rs = 0, strong_ratio_rr = 0;
   // fabric (eqs 14-16)
   TensorSummary fabric_all, fabric_strong, fabric_weak;
-  // normal- and shear-force PDFs of f/<f> on [0, pdf_max]: probability densities per bin
+  // normal- and shear-force PDFs of x = f/<f> (fn and |ft|): bins [k dx, (k+1) dx), dx = pdf_max/bins,
+  // density = count / (Nc dx); x >= pdf_max is counted in the overflow FRACTION, so that
+  // sum(pdf dx) + overflow = 1 exactly in the integer counts (x < 0, cohesion only, goes to bin 0)
   std::vector<double> pdf_fn, pdf_ft, pdf_x;  ///< pdf_x = bin centres
-  double pdf_fn_overflow = 0, pdf_ft_overflow = 0;  ///< fraction beyond pdf_max
-  double fit_A = 0, fit_B = 0;   ///< eq 17 fit of the fn PDF: exp(-A x) for x > 1, x^B for x <= 1
+  double pdf_fn_overflow = 0, pdf_ft_overflow = 0;  ///< fraction with x >= pdf_max
+  /// eq 17 fit of the fn PDF (see fit_eq17): P = kA exp(-A x) for x > 1, P = kB x^B for x <= 1
+  double fit_A = 0, fit_B = 0, fit_kA = 0, fit_kB = 0;
   // contact (Love-Weber) stress, compression positive [Pa]
   std::array<double, 9> lw_stress{};
   double volume = 0;
@@ -87,9 +90,27 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
 /// Extract this rank's network from a simulation (after the contact kernel of a step).
 LocalNetwork local_network(const Simulation& sim);
 
-/// Least-squares fit of eq 17 to a PDF on bin centres x: A from bins with x > 1 (ln P = -A x),
-/// B from bins with 0 < x <= 1 (ln P = B ln x); empty bins are skipped.
-std::pair<double, double> fit_eq17(const std::vector<double>& x, const std::vector<double>& pdf);
+/// Result of the eq 17 fit.
+struct Eq17Fit {
+  double A = 0, B = 0;    ///< shape parameters of eq 17
+  double kA = 0, kB = 0;  ///< prefactors: P = kA exp(-A x) (x > 1), P = kB x^B (x <= 1)
+  int bins_A = 0, bins_B = 0;  ///< non-empty bins used on each side
+};
+
+/// Fit of eq 17 to a PDF given on bin centres x (paper §3.2.4): the strong part (x > 1) as
+/// ln P = ln kA - A x, the weak part (0 < x <= 1) as ln P = ln kB + B ln x.
+///
+/// Decision (the paper gives eq 17 without prefactors and does not say how it was fitted):
+/// - the prefactors kA, kB are free. Eq 17 as printed forces P(1) = 1 on both sides, which no
+///   normalised density with <x> = 1 satisfies in general (e.g. P = exp(-x) has P(1) = 0.37);
+///   fitting the printed form through the origin biases A and B by ln P(1) / x and ln P / ln x.
+/// - weighted least squares with weights proportional to the bin probability (= counts / N):
+///   the variance of ln(count) of a Poisson bin is 1/count, so the sparse tail bins do not
+///   dominate.
+/// - empty bins are skipped; with fewer than two usable bins a side gives A (or B) = k = 0.
+/// With exact bin probabilities of an exponential tail the fitted A is exact (the bin average
+/// of exp(-A x) is exp(-A x_centre) times a constant, absorbed by kA).
+Eq17Fit fit_eq17(const std::vector<double>& x, const std::vector<double>& pdf);
 
 TensorSummary summarize_tensor(const std::array<double, 9>& t);
 
