@@ -34,3 +34,15 @@ add_test(NAME config_defaults_file_matches_schema
   COMMAND sh -c "$<TARGET_FILE:dem_triaxial> --print-config > defaults.generated.toml && diff -u ${CMAKE_SOURCE_DIR}/drivers/configs/defaults.toml defaults.generated.toml")
 set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# regression/: tools/figures.py on a real tiny sweep (3 tests, b = 0, 0.5 on 2 ranks, 1); checks the
+# data behind every figure against the time series (issue 5).
+set(DEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's python3 with h5py, numpy, matplotlib (tools/*.py)")
+add_test(NAME regression_figures
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/figures_regression.py
+          --dem $<TARGET_FILE:dem_triaxial> --mpiexec ${MPIEXEC_EXECUTABLE}
+          --config ${CMAKE_CURRENT_SOURCE_DIR}/regression/figures_tiny.toml
+          --figures ${CMAKE_SOURCE_DIR}/tools/figures.py
+          --work ${CMAKE_CURRENT_BINARY_DIR}/regression_figures)
+set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")

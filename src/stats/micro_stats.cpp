@@ -206,7 +206,8 @@ std::vector<std::pair<std::string, double>> MicroStats::columns() const {
       {"Zm", Zm}, {"Zss", Zss}, {"Zrs", Zrs}, {"Zrr", Zrr}, {"mean_fn", mean_fn}, {"mean_ft", mean_ft},
       {"strong_ratio", strong_ratio}, {"strong_ratio_ss", strong_ratio_ss}, {"strong_ratio_rs", strong_ratio_rs},
       {"strong_ratio_rr", strong_ratio_rr}, {"pdf_fit_A", fit_A}, {"pdf_fit_B", fit_B},
-      {"pdf_fit_kA", fit_kA}, {"pdf_fit_kB", fit_kB}};
+      {"pdf_fit_kA", fit_kA}, {"pdf_fit_kB", fit_kB}, {"pdf_fn_overflow", pdf_fn_overflow},
+      {"pdf_ft_overflow", pdf_ft_overflow}};
   auto tens = [&](const std::string& p, const TensorSummary& t) {
     c.push_back({p + "_1", t.diag[0]});
     c.push_back({p + "_2", t.diag[1]});

@@ -79,7 +79,8 @@ struct MicroStats {
   std::array<double, 9> lw_stress{};
   double volume = 0;
 
-  /// Scalar columns for the time series (name, value), in a fixed order.
+  /// Scalar columns for the time series (name, value), in a fixed order: counts, Z*, forces, strong
+  /// ratios, pdf_fit_A/B/kA/kB, pdf_fn/ft_overflow, fabric*_1..3/_eig1..3/_dev, lw_xx..lw_xz.
   std::vector<std::pair<std::string, double>> columns() const;
 };
 
