@@ -24,19 +24,34 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 /// Every field of two MicroStats, bit for bit; `where` names the comparison in failures.
 void expect_identical(const MicroStats& a, const MicroStats& b, const std::string& where) {
   const std::pair<const char*, std::pair<double, double>> scalars[] = {
-      {"Nc", {a.Nc, b.Nc}}, {"Nc_ss", {a.Nc_ss, b.Nc_ss}}, {"Nc_rs", {a.Nc_rs, b.Nc_rs}},
-      {"Nc_rr", {a.Nc_rr, b.Nc_rr}}, {"Nb", {a.Nb, b.Nb}}, {"Nb_s", {a.Nb_s, b.Nb_s}}, {"Nb_r", {a.Nb_r, b.Nb_r}},
-      {"N0", {a.N0, b.N0}}, {"N1", {a.N1, b.N1}}, {"Zm", {a.Zm, b.Zm}}, {"Zss", {a.Zss, b.Zss}},
-      {"Zrs", {a.Zrs, b.Zrs}}, {"Zrr", {a.Zrr, b.Zrr}}, {"mean_fn", {a.mean_fn, b.mean_fn}},
-      {"mean_ft", {a.mean_ft, b.mean_ft}}, {"strong_ratio", {a.strong_ratio, b.strong_ratio}},
+      {"Nc", {a.Nc, b.Nc}},
+      {"Nc_ss", {a.Nc_ss, b.Nc_ss}},
+      {"Nc_rs", {a.Nc_rs, b.Nc_rs}},
+      {"Nc_rr", {a.Nc_rr, b.Nc_rr}},
+      {"Nb", {a.Nb, b.Nb}},
+      {"Nb_s", {a.Nb_s, b.Nb_s}},
+      {"Nb_r", {a.Nb_r, b.Nb_r}},
+      {"N0", {a.N0, b.N0}},
+      {"N1", {a.N1, b.N1}},
+      {"Zm", {a.Zm, b.Zm}},
+      {"Zss", {a.Zss, b.Zss}},
+      {"Zrs", {a.Zrs, b.Zrs}},
+      {"Zrr", {a.Zrr, b.Zrr}},
+      {"mean_fn", {a.mean_fn, b.mean_fn}},
+      {"mean_ft", {a.mean_ft, b.mean_ft}},
+      {"strong_ratio", {a.strong_ratio, b.strong_ratio}},
       {"strong_ratio_ss", {a.strong_ratio_ss, b.strong_ratio_ss}},
       {"strong_ratio_rs", {a.strong_ratio_rs, b.strong_ratio_rs}},
       {"strong_ratio_rr", {a.strong_ratio_rr, b.strong_ratio_rr}},
       {"pdf_fn_overflow", {a.pdf_fn_overflow, b.pdf_fn_overflow}},
-      {"pdf_ft_overflow", {a.pdf_ft_overflow, b.pdf_ft_overflow}}, {"fit_A", {a.fit_A, b.fit_A}},
-      {"fit_B", {a.fit_B, b.fit_B}}, {"fit_kA", {a.fit_kA, b.fit_kA}}, {"fit_kB", {a.fit_kB, b.fit_kB}},
+      {"pdf_ft_overflow", {a.pdf_ft_overflow, b.pdf_ft_overflow}},
+      {"fit_A", {a.fit_A, b.fit_A}},
+      {"fit_B", {a.fit_B, b.fit_B}},
+      {"fit_kA", {a.fit_kA, b.fit_kA}},
+      {"fit_kB", {a.fit_kB, b.fit_kB}},
       {"volume", {a.volume, b.volume}}};
-  for (const auto& [name, v] : scalars) EXPECT_TRUE(same_bits(v.first, v.second)) << where << ": " << name << " " << v.first << " vs " << v.second;
+  for (const auto& [name, v] : scalars)
+    EXPECT_TRUE(same_bits(v.first, v.second)) << where << ": " << name << " " << v.first << " vs " << v.second;
   auto tensor = [&](const char* name, const TensorSummary& x, const TensorSummary& y) {
     for (int k = 0; k < 9; ++k) EXPECT_TRUE(same_bits(x.t[k], y.t[k])) << where << ": " << name << ".t[" << k << "]";
     for (int k = 0; k < 3; ++k) {
@@ -48,10 +63,12 @@ void expect_identical(const MicroStats& a, const MicroStats& b, const std::strin
   tensor("fabric_all", a.fabric_all, b.fabric_all);
   tensor("fabric_strong", a.fabric_strong, b.fabric_strong);
   tensor("fabric_weak", a.fabric_weak, b.fabric_weak);
-  for (int k = 0; k < 9; ++k) EXPECT_TRUE(same_bits(a.lw_stress[k], b.lw_stress[k])) << where << ": lw_stress[" << k << "]";
+  for (int k = 0; k < 9; ++k)
+    EXPECT_TRUE(same_bits(a.lw_stress[k], b.lw_stress[k])) << where << ": lw_stress[" << k << "]";
   auto vec = [&](const char* name, const std::vector<double>& x, const std::vector<double>& y) {
     ASSERT_EQ(x.size(), y.size()) << where << ": " << name;
-    for (std::size_t k = 0; k < x.size(); ++k) EXPECT_TRUE(same_bits(x[k], y[k])) << where << ": " << name << "[" << k << "]";
+    for (std::size_t k = 0; k < x.size(); ++k)
+      EXPECT_TRUE(same_bits(x[k], y[k])) << where << ": " << name << "[" << k << "]";
   };
   vec("pdf_fn", a.pdf_fn, b.pdf_fn);
   vec("pdf_ft", a.pdf_ft, b.pdf_ft);
@@ -110,6 +127,7 @@ class Squeeze : public Controller {
     for (int k = 0; k < kNumWalls; ++k) vel[k] = k % 2 == 0 ? speed_ : 0.0;
     f.measure = f.observe = (step + 1) % every_ == 0;
   }
+
  private:
   double speed_;
   long every_;
@@ -160,9 +178,10 @@ TEST(StatsRankInvariance, RealRunBitIdenticalAtAnyRankCount) {
       expect_identical(par[k], ref[k], "np=" + std::to_string(world.size()) + " obs " + std::to_string(k));
     // the statistics must be a real test: a loaded network with every contact type
     const MicroStats& m = ref.back();
-    std::printf("[ info ] %g particles, %g contacts (ss %g, rs %g, rr %g), Zm %.3f, N0 %g, N1 %g, strong %.3f, "
-                "A %.3f, B %.3f\n", m.Nb, m.Nc, m.Nc_ss, m.Nc_rs, m.Nc_rr, m.Zm, m.N0, m.N1, m.strong_ratio, m.fit_A,
-                m.fit_B);
+    std::printf(
+        "[ info ] %g particles, %g contacts (ss %g, rs %g, rr %g), Zm %.3f, N0 %g, N1 %g, strong %.3f, "
+        "A %.3f, B %.3f\n",
+        m.Nb, m.Nc, m.Nc_ss, m.Nc_rs, m.Nc_rr, m.Zm, m.N0, m.N1, m.strong_ratio, m.fit_A, m.fit_B);
     EXPECT_EQ(m.Nb, static_cast<double>(sc.parts.size()));
     EXPECT_GT(m.Nc, 1000.0);
     EXPECT_GT(m.Nc_rs, 0.0);

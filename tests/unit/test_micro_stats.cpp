@@ -114,7 +114,10 @@ struct Eq17Density {
 /// Standard error of the slope of the count-weighted fit (var ln n_k = 1/n_k): 1/sqrt(sum n (t - tbar)^2).
 double slope_se(const std::vector<double>& t, const std::vector<double>& n) {
   double sw = 0, st = 0;
-  for (std::size_t k = 0; k < t.size(); ++k) { sw += n[k]; st += n[k] * t[k]; }
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    sw += n[k];
+    st += n[k] * t[k];
+  }
   const double tm = st / sw;
   double s = 0;
   for (std::size_t k = 0; k < t.size(); ++k) s += n[k] * (t[k] - tm) * (t[k] - tm);
@@ -275,8 +278,8 @@ TEST(MicroStats, StrongWeakSplitAtTheGlobalMean) {
   const MicroStats m = n.stats();
   EXPECT_DOUBLE_EQ(m.strong_ratio, 1.0 / 3.0);
   expect_diag(m.fabric_all, 1.0 / 3, 1.0 / 3, 1.0 / 3);
-  expect_diag(m.fabric_strong, 1, 0, 0);  // eq 15 normalised by Nc^s
-  expect_diag(m.fabric_weak, 0, 0.5, 0.5);  // eq 16 normalised by Nc^w
+  expect_diag(m.fabric_strong, 1, 0, 0);              // eq 15 normalised by Nc^s
+  expect_diag(m.fabric_weak, 0, 0.5, 0.5);            // eq 16 normalised by Nc^w
   EXPECT_NEAR(m.fabric_weak.deviatoric, 0.5, 1e-15);  // sqrt((0.25 + 0 + 0.25) / 2)
   EXPECT_NEAR(m.fabric_all.deviatoric, 0.0, 1e-15);
 }
@@ -339,7 +342,7 @@ TEST(MicroStats, LoveWeberStressOfAChainBetweenWalls) {
   const double len = d + 2 * (R - 0.5 * gw);
   EXPECT_NEAR(m.lw_stress[0], F * len / V, 1e-12 * F * len / V);
   EXPECT_NEAR(m.lw_stress[3 * 1 + 0], T * d / V, 1e-12 * T * d / V);  // f_y l_x
-  EXPECT_EQ(m.lw_stress[3 * 0 + 1], 0.0);                              // f_x l_y
+  EXPECT_EQ(m.lw_stress[3 * 0 + 1], 0.0);                             // f_x l_y
   for (int k : {2, 4, 5, 6, 7, 8}) EXPECT_EQ(m.lw_stress[k], 0.0) << k;
   double xy = -1, xx = -1;
   for (const auto& [name, v] : m.columns()) {
@@ -447,8 +450,13 @@ TEST(Eq17Fit, RecoversAAndBFromSamples) {
     exact[k] = p.prob(k * dx, (k + 1) * dx) / dx;
     const double n_exp = exact[k] * N * dx;
     if (n_exp <= 0) continue;
-    if (x[k] > 1) { ta.push_back(x[k]); na.push_back(n_exp); }
-    else { tb.push_back(std::log(x[k])); nbv.push_back(n_exp); }
+    if (x[k] > 1) {
+      ta.push_back(x[k]);
+      na.push_back(n_exp);
+    } else {
+      tb.push_back(std::log(x[k]));
+      nbv.push_back(n_exp);
+    }
   }
   const Eq17Fit f = fit_eq17(x, pdf), f0 = fit_eq17(x, exact);
   const double se_A = slope_se(ta, na), se_B = slope_se(tb, nbv);
@@ -479,8 +487,13 @@ TEST(Eq17Fit, ThroughComputeMicroStats) {
     const double xc = (k + 0.5) * 0.1, ne = p.prob(k * 0.1, (k + 1) * 0.1) * N;
     xs.push_back(xc);
     exact.push_back(ne / (N * 0.1));
-    if (xc > 1) { ta.push_back(xc); na.push_back(ne); }
-    else { tb.push_back(std::log(xc)); nbv.push_back(ne); }
+    if (xc > 1) {
+      ta.push_back(xc);
+      na.push_back(ne);
+    } else {
+      tb.push_back(std::log(xc));
+      nbv.push_back(ne);
+    }
   }
   const Eq17Fit f0 = fit_eq17(xs, exact);  // noise-free: the bin-averaging bias of B
   const double var_x = p.c * (1.0 / (B + 3) + std::exp(-A) * (1.0 / A + 2.0 / (A * A) + 2.0 / (A * A * A))) - 1.0;
@@ -527,15 +540,14 @@ TEST(MicroStats, LocalNetworkFromASimulation) {
   };
   const Box box{Vec3::Zero(), Vec3(20e-3, 20e-3, 20e-3)};
   const Vec3 xb(8e-3, 10e-3, 10e-3), xa = xb + Vec3(Ra + Rb - g, 0, 0);
-  std::vector<Simulation::InitialParticle> parts = {
-      sphere(10, Material::Sand, Ra, xa), sphere(4, Material::Rubber, Rb, xb),
-      sphere(7, Material::Sand, Ra, Vec3(4e-3, 4e-3, Ra - gw)), sphere(20, Material::Sand, Ra, Vec3(15e-3, 15e-3, 15e-3))};
+  std::vector<Simulation::InitialParticle> parts = {sphere(10, Material::Sand, Ra, xa),
+                                                    sphere(4, Material::Rubber, Rb, xb),
+                                                    sphere(7, Material::Sand, Ra, Vec3(4e-3, 4e-3, Ra - gw)),
+                                                    sphere(20, Material::Sand, Ra, Vec3(15e-3, 15e-3, 15e-3))};
   Simulation sim(Comm::self(), test::settings(1e-9, 1e-4, 0.0));
   sim.initialize(parts, Walls::from_box(box));
   LocalNetwork net;
-  sim.set_observer([&](Simulation& s) {
-    net = local_network(s);
-  });
+  sim.set_observer([&](Simulation& s) { net = local_network(s); });
   test::FixedWalls ctrl(1);  // observe from the second step on
   sim.step(ctrl);
   sim.step(ctrl);
