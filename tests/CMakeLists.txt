@@ -34,3 +34,4 @@ add_test(NAME config_defaults_file_matches_schema
   COMMAND sh -c "$<TARGET_FILE:dem_triaxial> --print-config > defaults.generated.toml && diff -u ${CMAKE_SOURCE_DIR}/drivers/configs/defaults.toml defaults.generated.toml")
 set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+add_subdirectory(peer)

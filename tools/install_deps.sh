@@ -2,12 +2,20 @@
 # Installs every Debian 12 package the project needs (idempotent: apt-get runs
 # only when something is missing). Called by tools/run_main_job.sh and
 # tools/run_tests.sh, so a fresh machine needs nothing else.
-#   tools/install_deps.sh [--peers]   --peers also installs the reference solvers (lammps, liggghts)
+#   tools/install_deps.sh [--lammps] [--peers]
+#     --lammps  also installs LAMMPS (the peer of the ctest "peer" cross-check, tests/peer/)
+#     --peers   also installs every reference solver (lammps, liggghts)
 set -euo pipefail
 PKGS=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libeigen3-dev libhdf5-openmpi-dev
       libmetis-dev libnlopt-cxx-dev libtoml11-dev libcli11-dev hdf5-tools googletest libgtest-dev
       python3 python3-h5py python3-numpy python3-matplotlib clang libclang-rt-14-dev)
-if [ "${1:-}" = "--peers" ]; then PKGS+=(lammps liggghts); fi
+for arg in "$@"; do
+  case "$arg" in
+    --lammps) PKGS+=(lammps) ;;
+    --peers) PKGS+=(lammps liggghts) ;;
+    *) echo "install_deps.sh: unknown option '$arg' (use --lammps or --peers)" >&2; exit 2 ;;
+  esac
+done
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -58,7 +58,14 @@ void compute_pair_contacts(const ParticleStore& ps, const ContactTable& table, d
     const Vec3 ci = (R[a] - 0.5 * geo.g) * geo.n;
     const Vec3 cj = -(R[b] - 0.5 * geo.g) * geo.n;
     ContactKinematics kin;
+#ifndef DEM_PEER_SURFACE_LEVER_ARM
     kin.v_rel = (v[b] + w[b].cross(cj)) - (v[a] + w[a].cross(ci));
+#else
+    // Test build only (tests/peer, CROSSCHECK.md): LAMMPS pair granular's sliding velocity, whose
+    // spin part uses the full radii, v_t = v_j - v_i - (R_i w_i + R_j w_j) x n; torque arms stay
+    // R - g/2 as in LAMMPS. Never defined in the library build.
+    kin.v_rel = (v[b] + w[b].cross(-R[b] * geo.n)) - (v[a] + w[a].cross(R[a] * geo.n));
+#endif
     kin.w_rel = w[b] - w[a];
     const ContactOutput out = contact_law(p, geo, kin, dt, pairs.hist[k]);
     pairs.active[k] = 1;

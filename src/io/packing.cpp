@@ -17,6 +17,7 @@ Packing read_lammps_data(const std::string& path, const std::vector<int>& rubber
   bool atoms = false;
   while (std::getline(in, line)) {
     ++lineno;
+    if (lineno == 1) continue;  // the title line: LAMMPS always skips it (it may hold any words)
     const auto hash = line.find('#');
     const std::string body = hash == std::string::npos ? line : line.substr(0, hash);
     std::istringstream ss(body);
