@@ -4,8 +4,9 @@
 Writes, into OUT:
   packing.data   LAMMPS data file (atom style sphere) holding x(t0 - dt) and, in its Velocities
                  section, v(t0 - dt/2) and w(t0 - dt/2): the state of a velocity-Verlet code after its
-                 first half kick, one drift before the first force evaluation at t0 (see CROSSCHECK.md
-                 "time integration"). Both codes read this file.
+                 first half kick, one drift before the first force evaluation at t0 (see CROSSCHECK.md,
+                 conventions 14-15). Both codes read this file.
+  packing_random_spins.data  the same with random spins (see below)
   walls.txt      the six frictionless walls "xlo xhi ylo yhi zlo zhi"
   params.json    every model parameter, in both codes' terms, as exact decimal strings
 
