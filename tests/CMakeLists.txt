@@ -46,3 +46,4 @@ add_test(NAME regression_figures
           --work ${CMAKE_CURRENT_BINARY_DIR}/regression_figures)
 set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+add_subdirectory(peer)

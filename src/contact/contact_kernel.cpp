@@ -74,11 +74,19 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
     const double cjx = lb * nx, cjy = lb * ny, cjz = lb * nz;
     const Vec3& wa = w[a];
     const Vec3& wb = w[b];
+#ifndef DEM_PEER_SURFACE_LEVER_ARM
+    const double uix = cix, uiy = ciy, uiz = ciz, ujx = cjx, ujy = cjy, ujz = cjz;
+#else
+    // Test build only (tests/peer, CROSSCHECK.md): LAMMPS pair granular's sliding velocity, whose
+    // spin part uses the full radii; torque arms stay R - g/2 as in LAMMPS. Never defined in the
+    // library build.
+    const double uix = Ra * nx, uiy = Ra * ny, uiz = Ra * nz, ujx = -Rb * nx, ujy = -Rb * ny, ujz = -Rb * nz;
+#endif
     // v_rel = (v_j + w_j x c_j) - (v_i + w_i x c_i)
     ContactKinematics kin;
-    kin.v_rel = Vec3(v[b].x() + (wb.y() * cjz - wb.z() * cjy) - (v[a].x() + (wa.y() * ciz - wa.z() * ciy)),
-                     v[b].y() + (wb.z() * cjx - wb.x() * cjz) - (v[a].y() + (wa.z() * cix - wa.x() * ciz)),
-                     v[b].z() + (wb.x() * cjy - wb.y() * cjx) - (v[a].z() + (wa.x() * ciy - wa.y() * cix)));
+    kin.v_rel = Vec3(v[b].x() + (wb.y() * ujz - wb.z() * ujy) - (v[a].x() + (wa.y() * uiz - wa.z() * uiy)),
+                     v[b].y() + (wb.z() * ujx - wb.x() * ujz) - (v[a].y() + (wa.z() * uix - wa.x() * uiz)),
+                     v[b].z() + (wb.x() * ujy - wb.y() * ujx) - (v[a].z() + (wa.x() * uiy - wa.y() * uix)));
     kin.w_rel = Vec3(wb.x() - wa.x(), wb.y() - wa.y(), wb.z() - wa.z());
     const ContactOutput out = contact_law<Options>(p, geo, kin, dt, hist[k]);
     active[k] = 1;
