@@ -211,6 +211,26 @@ std::vector<ConfigKey> build_schema() {
   s.push_back(real("checkpoint.interval_minutes", 30.0, 0, 1e6, "and at least every this many minutes of wall time (0 = off)"));
   s.push_back(integer("checkpoint.keep", 2, 1, 1000, "checkpoints kept (older ones deleted)"));
 
+  // ---- candidate effects for the closed loop (SPEC §8), each off by default
+  s.push_back(boolean("effects.hertz.enabled", false,
+                      "Hertz-Mindlin contacts instead of linear (SPEC §8): Fn = 4/3 E_eff sqrt(Rbar) g^1.5, "
+                      "kt = 8 G_eff sqrt(Rbar g); E_eff, G_eff from the materials' E and nu (walls rigid)"));
+  s.push_back(real("effects.hertz.E_sand", 70e9, 0, 1e13, "Young's modulus of sand grains [Pa] (quartz ~70 GPa)", true));
+  s.push_back(real("effects.hertz.nu_sand", 0.25, 0, 0.5, "Poisson's ratio of sand grains", false, true));
+  s.push_back(real("effects.hertz.E_rubber", 5e6, 0, 1e13, "Young's modulus of rubber particles [Pa] (tyre rubber ~2-10 MPa)", true));
+  s.push_back(real("effects.hertz.nu_rubber", 0.49, 0, 0.5, "Poisson's ratio of rubber particles", false, true));
+  s.push_back(real("effects.platen.mu", 0.0, 0, 10,
+                   "friction between particles and the two loading platens (x walls); 0 = frictionless (SPEC §8 "
+                   "platen friction; lab end restraint)"));
+  s.push_back(real("effects.stiffening.c", 0.0, 0, 1e6,
+                   "rubber strain-stiffening (SPEC §8) for contacts involving rubber: Fn = kn g (1 + c (g/Rbar)^m); 0 = off"));
+  s.push_back(real("effects.stiffening.m", 2.0, 0, 10, "exponent m of the rubber strain-stiffening", true));
+  s.push_back(real("effects.cohesion.F", 0.0, 0, 1e6,
+                   "constant pull-off force Fc [N] of particle-particle contacts (SPEC §8 cohesion); 0 = off"));
+  s.push_back(real("effects.cohesion.gamma", 0.0, 0, 1e6,
+                   "JKR-type surface energy Gamma [J/m^2]: Fc = 3/2 pi Gamma Rbar (SPEC §8); 0 = off"));
+  // (rate-dependent viscous damping is contact.<type>.beta_n / beta_s)
+
   // ---- numerical fault detection (issue 9)
   s.push_back(real("faults.max_overlap_frac", 0.0, 0, 10,
                    "stop when an overlap exceeds this fraction of the smaller radius (0 = off; Table 2 rubber-rubber "

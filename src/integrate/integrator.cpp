@@ -32,13 +32,23 @@ void damp_and_integrate(ParticleStore& ps, double alpha, double dt) {
 
 double max_normal_stiffness(double R, Material m, const ContactTable& table, double r_min_other, double r_max_other,
                             double r_min_same, double r_max_same, bool other_present) {
-  auto kn_pp = [](double E, double R1, double R2) { return linear_kn(E, std::min(R1, R2), R1 + R2); };
-  // Over partner radii in [lo, hi], kn(R, Rj) peaks at Rj = R (clamped into the range).
-  auto best = [&](double E, double lo, double hi) { return kn_pp(E, R, std::clamp(R, lo, hi)); };
+  // Hertz-Mindlin (effect): tangent stiffness 2 E_eff sqrt(Rbar g) at a reference overlap of 1 % of
+  // Rbar; stiffening (effect): tangent kn (1 + (m+1) c (g/Rbar)^m) at an overlap of 10 % of Rbar.
+  auto kn_of = [&](const ContactParams& p, double R1, double R2, bool wall) {
+    const double rb = wall ? R1 : R1 * R2 / (R1 + R2);
+    if (p.normal == NormalModel::HertzMindlin) return 2.0 * p.hz_E_eff * rb * 0.1;
+    const double k = wall ? linear_kn(p.E_star, R1, R1) : linear_kn(p.E_star, std::min(R1, R2), R1 + R2);
+    return k * (1.0 + (p.stiff_m + 1.0) * p.stiff_c * std::pow(0.1, p.stiff_m));
+  };
+  // Over partner radii in [lo, hi], the linear kn(R, Rj) peaks at Rj = R (clamped into the range);
+  // the Hertz one grows with Rj, so take the largest partner then.
+  auto best = [&](const ContactParams& p, double lo, double hi) {
+    return std::max(kn_of(p, R, std::clamp(R, lo, hi), false), kn_of(p, R, hi, false));
+  };
   const Material other = m == Material::Sand ? Material::Rubber : Material::Sand;
-  double k = best(table[pair_type(m, m)].E_star, r_min_same, r_max_same);
-  if (other_present) k = std::max(k, best(table[pair_type(m, other)].E_star, r_min_other, r_max_other));
-  k = std::max(k, linear_kn(table[ContactType::Wall].E_star, R, R));
+  double k = best(table[pair_type(m, m)], r_min_same, r_max_same);
+  if (other_present) k = std::max(k, best(table[pair_type(m, other)], r_min_other, r_max_other));
+  k = std::max(k, kn_of(table[ContactType::Wall], R, R, true));
   return k;
 }
 

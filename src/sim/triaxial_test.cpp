@@ -158,7 +158,7 @@ void TriaxialTest::setup_new() {
   s.skin = cfg_.get_real("neighbor.skin_rel") * d50_;
   s.local_damping = cfg_.get_real("integration.local_damping");
   s.table = ContactTable::from_config(cfg_);
-  s.wall_params.fill(s.table[ContactType::Wall]);
+  s.wall_params = wall_params_from_config(cfg_);
   s.decomposition = cfg_.get_string("decomposition.method");
   s.imbalance_threshold = cfg_.get_real("decomposition.imbalance_threshold");
   s.check_every = static_cast<int>(cfg_.get_int("decomposition.check_every"));
@@ -187,7 +187,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   s.skin = cfg_.get_real("neighbor.skin_rel") * d50_;
   s.local_damping = cfg_.get_real("integration.local_damping");
   s.table = ContactTable::from_config(cfg_);
-  s.wall_params.fill(s.table[ContactType::Wall]);
+  s.wall_params = wall_params_from_config(cfg_);
   s.decomposition = cfg_.get_string("decomposition.method");
   s.imbalance_threshold = cfg_.get_real("decomposition.imbalance_threshold");
   s.check_every = static_cast<int>(cfg_.get_int("decomposition.check_every"));
@@ -241,9 +241,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
 
 void TriaxialTest::apply_stage_contacts() {
   sim_->set_contact_table(stage_table(cfg_, stage_name_));
-  WallParams wp;
-  wp.fill(ContactTable::from_config(cfg_)[ContactType::Wall]);
-  sim_->set_wall_params(wp);
+  sim_->set_wall_params(wall_params_from_config(cfg_));
 }
 
 void TriaxialTest::enter_stage(const std::string& name) {

@@ -10,6 +10,7 @@
 namespace dem {
 
 class ParticleStore;
+class Config;
 
 /// Evaluate every pair: geometry and relative motion from i's (lower id's) side, history update,
 /// results F (force on j) and Fn per pair. A pair that separates loses its history (SPEC §2).
@@ -20,6 +21,10 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
 /// Parameters of each of the six walls (wall-particle column of Table 2; the platen-friction
 /// effect may give the x walls their own friction).
 using WallParams = std::array<ContactParams, kNumWalls>;
+
+/// Wall parameters from the config: Table 2's wall column for all six, and the platen-friction
+/// effect (effects.platen.mu) on the x walls.
+WallParams wall_params_from_config(const Config& cfg);
 
 /// Evaluate every particle-wall candidate: add each active contact's force and torque to its
 /// particle (after the pair contributions, in wall order) and its force on the wall and its
