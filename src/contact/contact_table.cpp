@@ -1,5 +1,6 @@
 #include "dem/config/config.hpp"
 #include "dem/contact/contact_law.hpp"
+#include "dem/contact/contact_kernel.hpp"
 #include "dem/walls/walls.hpp"
 
 namespace dem {
