@@ -34,3 +34,45 @@ add_test(NAME config_defaults_file_matches_schema
   COMMAND sh -c "$<TARGET_FILE:dem_triaxial> --print-config > defaults.generated.toml && diff -u ${CMAKE_SOURCE_DIR}/drivers/configs/defaults.toml defaults.generated.toml")
 set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# regression/: issue 4, the true triaxial test end to end through the driver (labels
+# "regression" and "badinput"). One uninterrupted reduced run (fixture tt_ref) is shared by the
+# checks of the isotropic end state, the servo during shearing and the Love-Weber stress; a second
+# run halts at the end of isotropic compression (tt_halt_iso) and, continued, in the middle of the
+# shear (tt_halt_shear); the restarts at np 2 and np 1 must reproduce tt_ref bit for bit, and the
+# b = 0 and b = 1 runs shear the halted isotropic sample. See tests/regression/triaxial_regression.py.
+set(DEM_PYTHON /usr/bin/python3)  # Debian's python3 with h5py and numpy (python3-h5py)
+set(DEM_REG_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+set(DEM_REG ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/triaxial_regression.py
+  --exe $<TARGET_FILE:dem_triaxial> --mpiexec ${MPIEXEC_EXECUTABLE}
+  --config ${CMAKE_CURRENT_SOURCE_DIR}/regression/triaxial_small.toml
+  --out ${CMAKE_CURRENT_BINARY_DIR}/regression_out)
+function(dem_regression name)
+  cmake_parse_arguments(R "" "PROCESSORS;SETUP" "REQUIRES;ARGS" ${ARGN})
+  add_test(NAME ${name} COMMAND ${DEM_REG} ${R_ARGS})
+  set_tests_properties(${name} PROPERTIES LABELS "regression" ENVIRONMENT "${DEM_REG_ENV}"
+    PROCESSORS ${R_PROCESSORS})
+  if(R_SETUP)
+    set_tests_properties(${name} PROPERTIES FIXTURES_SETUP ${R_SETUP})
+  endif()
+  if(R_REQUIRES)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${R_REQUIRES}")
+  endif()
+endfunction()
+dem_regression(triaxial_ref_run          PROCESSORS 2 SETUP tt_ref ARGS ref)
+dem_regression(triaxial_isotropic_end    PROCESSORS 1 REQUIRES tt_ref ARGS check-isotropic)
+dem_regression(triaxial_shear_servo_b0.5 PROCESSORS 1 REQUIRES tt_ref ARGS check-shear --b 0.5)
+dem_regression(triaxial_love_weber_vs_wall PROCESSORS 1 REQUIRES tt_ref ARGS check-lw)
+dem_regression(triaxial_halt_isotropic   PROCESSORS 2 SETUP tt_halt_iso REQUIRES tt_ref ARGS halt-iso)
+dem_regression(triaxial_halt_shear       PROCESSORS 2 SETUP tt_halt_shear REQUIRES "tt_ref;tt_halt_iso" ARGS halt-shear)
+dem_regression(triaxial_restart_same_np  PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 2)
+dem_regression(triaxial_restart_np1      PROCESSORS 1 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 1)
+dem_regression(triaxial_shear_servo_b0   PROCESSORS 2 REQUIRES tt_halt_iso ARGS shear-b --b 0)
+dem_regression(triaxial_shear_servo_b1   PROCESSORS 2 REQUIRES tt_halt_iso ARGS shear-b --b 1)
+
+# Table 1's particle counts at full size (generation only) and the full-size placement.
+file(GLOB DEM_REGRESSION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.cpp)
+add_executable(dem_regression_tests ${DEM_REGRESSION_TESTS} test_main.cpp)
+target_link_libraries(dem_regression_tests PRIVATE dem_test_util)
+gtest_discover_tests(dem_regression_tests PROPERTIES LABELS "regression" DISCOVERY_TIMEOUT 60
+  ENVIRONMENT "${DEM_REG_ENV}")
