@@ -313,9 +313,12 @@ void Config::validate() const {
                                get_real("sample.rubber_content_pct") > 0 ? get_table("sample.rubber_psd").back()[0] : 0.0);
   const double lmin = std::min({box[0], box[1], box[2]}) * scale;
   if (lmin < 3.0 * dmax) {
-    throw InputError("'sample.scale' = " + fmt_num(scale) + " makes the smallest box edge " + fmt_num(lmin) +
-                     " mm, less than 3 x the largest particle diameter (" + fmt_num(dmax) +
-                     " mm); valid: sample.scale >= " + fmt_num(3.0 * dmax / std::min({box[0], box[1], box[2]})));
+    const bool rubber_decides = dmax > get_table("sample.sand_psd").back()[0];
+    throw InputError("'sample.scale' = " + fmt_num(scale) + " with 'sample.box_mm' = " +
+                     to_toml_value(ConfigValue(box)) + " makes the smallest box edge " + fmt_num(lmin) +
+                     " mm, less than 3 x the largest particle diameter (" + fmt_num(dmax) + " mm, from '" +
+                     (rubber_decides ? "sample.rubber_psd" : "sample.sand_psd") + "'); valid: sample.scale >= " +
+                     fmt_num(3.0 * dmax / std::min({box[0], box[1], box[2]})) + " for this box");
   }
   const auto& snaps = get_list("shear.snapshot_strains_pct");
   for (double e : snaps) {

@@ -27,12 +27,19 @@ Table2D default_sand_psd() {
 
 std::string check_psd(const ConfigValue& v) {
   const auto& t = std::get<Table2D>(v);
-  if (t.size() < 2) return "needs at least two (diameter_mm, percent_passing) points";
-  if (t.front()[1] != 0.0) return "first point must have 0 % passing";
-  if (t.back()[1] != 100.0) return "last point must have 100 % passing";
+  const std::string valid = "; valid: rows [diameter_mm, percent_passing], diameters strictly increasing, percent "
+                            "passing non-decreasing from 0 to 100";
+  if (t.size() < 2) return "needs at least two (diameter_mm, percent_passing) points" + valid;
+  if (t.front()[1] != 0.0) return "first point must have 0 % passing" + valid;
+  if (t.back()[1] != 100.0) return "last point must have 100 % passing" + valid;
   for (size_t i = 1; i < t.size(); ++i) {
-    if (!(t[i][0] > t[i - 1][0])) return "diameters must increase strictly (row " + std::to_string(i + 1) + ")";
-    if (t[i][1] < t[i - 1][1]) return "percent passing must not decrease (row " + std::to_string(i + 1) + ")";
+    if (!(t[i][0] > t[i - 1][0]))
+      return "not monotonic: diameter " + to_toml_value(ConfigValue(t[i][0])) + " mm of row " + std::to_string(i + 1) +
+             " does not exceed " + to_toml_value(ConfigValue(t[i - 1][0])) + " mm of row " + std::to_string(i) + valid;
+    if (t[i][1] < t[i - 1][1])
+      return "not monotonic: percent passing " + to_toml_value(ConfigValue(t[i][1])) + " of row " +
+             std::to_string(i + 1) + " is below " + to_toml_value(ConfigValue(t[i - 1][1])) + " of row " +
+             std::to_string(i) + valid;
   }
   return {};
 }

@@ -40,6 +40,13 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   hid_t d = H5Dcreate2(m.file, name.c_str(), type_of<T>(), fspace, lcpl, H5P_DEFAULT, H5P_DEFAULT);
   H5Pclose(lcpl);
   if (d < 0) throw Error(m.path + ": cannot create dataset '" + name + "'");
+  if (total == 0) {
+    // nothing to write on any rank (e.g. no wall contacts yet): a collective H5Dwrite to an empty
+    // dataset fails, and the empty dataset is all the reader needs
+    H5Sclose(fspace);
+    H5Dclose(d);
+    return;
+  }
   hsize_t start[2] = {static_cast<hsize_t>(offset), 0}, count[2] = {static_cast<hsize_t>(my_rows), static_cast<hsize_t>(cols)};
   H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, nullptr, count, nullptr);
   hid_t mspace = H5Screate_simple(rank, count, nullptr);

@@ -101,22 +101,29 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
 TriaxialTest::~TriaxialTest() = default;
 
 void TriaxialTest::setup_new() {
-  // refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0
+  // Refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0. The output
+  // folder is only touched (old results removed, folders created) once the sample has been
+  // generated, so that a run failing on its input leaves the folder as it was.
   std::string err;
+  if (comm_.is_master() && holds_results(dir_) && !opt_.overwrite)
+    err = "output folder '" + dir_ + "' already holds results; pass --overwrite or choose another "
+          "output.dir (or --restart auto to continue it)";
+  comm_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+
+  // ---- generation (SPEC §5.1): the same sample on every rank; each keeps what it owns
+  const SampleSpec spec = SampleSpec::from_config(cfg_);
+  const Sample smp = generate_sample(spec);
+
   if (comm_.is_master()) {
     try {
       if (holds_results(dir_)) {
-        if (!opt_.overwrite)
-          throw InputError("output folder '" + dir_ + "' already holds results; pass --overwrite or choose another "
-                           "output.dir (or --restart auto to continue it)");
         for (const char* p : {"results.h5", "timeseries.csv", "snapshots.xdmf"}) fs::remove(dir_ + "/" + p);
         fs::remove_all(dir_ + "/snapshots");
         fs::remove_all(dir_ + "/checkpoints");
       }
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
-    } catch (const InputError& e) {
-      err = e.what();
     } catch (const std::exception& e) {
       err = "cannot prepare output folder '" + dir_ + "': " + e.what();
     }
@@ -124,9 +131,6 @@ void TriaxialTest::setup_new() {
   comm_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
 
-  // ---- generation (SPEC §5.1): the same sample on every rank; each keeps what it owns
-  const SampleSpec spec = SampleSpec::from_config(cfg_);
-  const Sample smp = generate_sample(spec);
   const double dscale = cfg_.get_real("sample.density_scaling");
   std::vector<Simulation::InitialParticle> parts;
   parts.reserve(smp.particles.size());
