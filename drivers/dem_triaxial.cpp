@@ -4,8 +4,10 @@
 //   mpirun -n 2 dem_triaxial config.toml [--set shear.b=0.4 ...] [--restart auto] [--overwrite]
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <thread>
 
 #include "dem/config/config.hpp"
 #include "dem/core/error.hpp"
@@ -55,8 +57,20 @@ int main(int argc, char** argv) {
       return 0;
     }
     cfg.validate();
-    dem::TriaxialTest test(world, cfg, opt);
-    return test.run();
+    dem::TriaxialTest test(world, cfg, opt);  // collective: its errors are raised on every rank
+    try {
+      return test.run();
+    } catch (const std::exception& e) {
+      // During the run an error can be raised on one rank only (rank 0 writes the output files):
+      // the others would wait in their next collective forever, so end them all.
+      if (world.size() == 1) throw;
+      const int code = dynamic_cast<const dem::InputError*>(&e) ? 2 : 1;
+      if (!world.is_master()) std::this_thread::sleep_for(std::chrono::seconds(1));  // let rank 0 report first
+      std::fprintf(stderr, "\nerror%s: %s\n", world.is_master() ? "" : (" on rank " + std::to_string(world.rank())).c_str(),
+                   e.what());
+      std::fflush(stderr);
+      world.abort(code);
+    }
   } catch (const dem::InputError& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 2;

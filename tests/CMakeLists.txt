@@ -36,11 +36,11 @@ set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
 # regression/: issue 4, the true triaxial test end to end through the driver (labels
-# "regression" and "badinput"). One uninterrupted reduced run (fixture tt_ref) is shared by the
-# checks of the isotropic end state, the servo during shearing and the Love-Weber stress; a second
-# run halts at the end of isotropic compression (tt_halt_iso) and, continued, in the middle of the
-# shear (tt_halt_shear); the restarts at np 2 and np 1 must reproduce tt_ref bit for bit, and the
-# b = 0 and b = 1 runs shear the halted isotropic sample. See tests/regression/triaxial_regression.py.
+# "regression" and "badinput"). One uninterrupted reduced run (fixture tt_ref, np 2) is shared by
+# the checks of the isotropic end state, the servo during shearing and the Love-Weber stress. From
+# its last isotropic checkpoint a run halts in the middle of the shear (tt_halt_shear, exit 3);
+# the restarts from there at np 2 and np 1 must reproduce tt_ref bit for bit; the b = 0 and b = 1
+# runs continue the same isotropic checkpoint. See tests/regression/triaxial_regression.py.
 set(DEM_PYTHON /usr/bin/python3)  # Debian's python3 with h5py and numpy (python3-h5py)
 set(DEM_REG_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 set(DEM_REG ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/triaxial_regression.py
@@ -59,16 +59,15 @@ function(dem_regression name)
     set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${R_REQUIRES}")
   endif()
 endfunction()
-dem_regression(triaxial_ref_run          PROCESSORS 2 SETUP tt_ref ARGS ref)
-dem_regression(triaxial_isotropic_end    PROCESSORS 1 REQUIRES tt_ref ARGS check-isotropic)
-dem_regression(triaxial_shear_servo_b0.5 PROCESSORS 1 REQUIRES tt_ref ARGS check-shear --b 0.5)
+dem_regression(triaxial_ref_run            PROCESSORS 2 SETUP tt_ref ARGS ref)
+dem_regression(triaxial_isotropic_end      PROCESSORS 1 REQUIRES tt_ref ARGS check-isotropic)
+dem_regression(triaxial_shear_servo_b0.5   PROCESSORS 1 REQUIRES tt_ref ARGS check-shear --b 0.5)
 dem_regression(triaxial_love_weber_vs_wall PROCESSORS 1 REQUIRES tt_ref ARGS check-lw)
-dem_regression(triaxial_halt_isotropic   PROCESSORS 2 SETUP tt_halt_iso REQUIRES tt_ref ARGS halt-iso)
-dem_regression(triaxial_halt_shear       PROCESSORS 2 SETUP tt_halt_shear REQUIRES "tt_ref;tt_halt_iso" ARGS halt-shear)
-dem_regression(triaxial_restart_same_np  PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 2)
-dem_regression(triaxial_restart_np1      PROCESSORS 1 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 1)
-dem_regression(triaxial_shear_servo_b0   PROCESSORS 2 REQUIRES tt_halt_iso ARGS shear-b --b 0)
-dem_regression(triaxial_shear_servo_b1   PROCESSORS 2 REQUIRES tt_halt_iso ARGS shear-b --b 1)
+dem_regression(triaxial_halt_shear         PROCESSORS 2 SETUP tt_halt_shear REQUIRES tt_ref ARGS halt-shear)
+dem_regression(triaxial_restart_same_np    PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 2)
+dem_regression(triaxial_restart_np1        PROCESSORS 1 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 1)
+dem_regression(triaxial_shear_servo_b0     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 0)
+dem_regression(triaxial_shear_servo_b1     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 1)
 
 # Table 1's particle counts at full size (generation only) and the full-size placement.
 file(GLOB DEM_REGRESSION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.cpp)
@@ -76,3 +75,10 @@ add_executable(dem_regression_tests ${DEM_REGRESSION_TESTS} test_main.cpp)
 target_link_libraries(dem_regression_tests PRIVATE dem_test_util)
 gtest_discover_tests(dem_regression_tests PROPERTIES LABELS "regression" DISCOVERY_TIMEOUT 60
   ENVIRONMENT "${DEM_REG_ENV}")
+
+# Bad input of the driver: message naming the key/file and the valid range, exit code 2, the
+# output folder untouched. The table of cases is docs/bad_input.md (written by --markdown).
+add_test(NAME triaxial_bad_input
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/bad_input.py --exe $<TARGET_FILE:dem_triaxial>
+    --mpiexec ${MPIEXEC_EXECUTABLE} --work ${CMAKE_CURRENT_BINARY_DIR}/badinput_out)
+set_tests_properties(triaxial_bad_input PROPERTIES LABELS "badinput" ENVIRONMENT "${DEM_REG_ENV}" PROCESSORS 2)

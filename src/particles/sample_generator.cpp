@@ -180,7 +180,8 @@ Sample generate_sample(const SampleSpec& spec) {
     if (!placed)
       throw InputError("sample: could not place particle " + std::to_string(k) + " of " +
                        std::to_string(s.particles.size()) + " without overlap after " + std::to_string(max_attempts) +
-                       " attempts; lower 'sample.placement_radius_factor' (now " + std::to_string(f) + ")");
+                       " attempts; lower 'sample.placement_radius_factor' (now " + std::to_string(f) +
+                       ", valid range (0.1, 1]) or raise the generation porosity ('sample.porosity_table')");
   }
   return s;
 }

@@ -153,6 +153,7 @@ void ShearStage::control(const SyncData& d, const Walls& w, long step, double dt
   set_axis(vel, 2, axis_servo(servo_[2], d, w, 2, sigma3_, dt, alpha_, vmax_, Ti_));
   const long k = step + 1 - start_;
   snap_label_.clear();
+  snap_due_ = -1;
   if (finishing_) {
     f.stop = true;
     return;
@@ -167,9 +168,8 @@ void ShearStage::control(const SyncData& d, const Walls& w, long step, double dt
   }
   if (next_snap_ < snaps_.size() && eps1_pct >= snaps_[next_snap_]) {
     f.observe = f.measure = f.snapshot = true;
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "eps1_%05.2f_pct", snaps_[next_snap_]);
-    snap_label_ = buf;
+    snap_due_ = static_cast<long>(next_snap_);
+    snap_label_ = label_of(snaps_[next_snap_]);
     while (next_snap_ < snaps_.size() && eps1_pct >= snaps_[next_snap_]) ++next_snap_;
   }
   if (eps1_pct >= eps_end_) {
@@ -178,12 +178,23 @@ void ShearStage::control(const SyncData& d, const Walls& w, long step, double dt
   }
 }
 
+std::string ShearStage::label_of(double eps1_pct) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "eps1_%05.2f_pct", eps1_pct);
+  return buf;
+}
+
 std::vector<double> ShearStage::save() const {
   return {static_cast<double>(start_), L0_[0], L0_[1], L0_[2], next_out_, static_cast<double>(next_snap_),
-          finishing_ ? 1.0 : 0.0, servo_[1].integral, servo_[2].integral};
+          finishing_ ? 1.0 : 0.0, servo_[1].integral, servo_[2].integral, static_cast<double>(snap_due_)};
 }
 void ShearStage::load(const std::vector<double>& s) {
-  if (s.size() != 9) throw InputError("checkpoint: shear stage state has the wrong size");
+  // 10 values; 9 in checkpoints written before the pending snapshot was saved
+  if (s.size() != 10 && s.size() != 9) throw InputError("checkpoint: shear stage state has the wrong size");
+  // a snapshot decided at the checkpointed step is written at the next one: restore its label
+  snap_due_ = s.size() == 10 ? static_cast<long>(s[9]) : -1;
+  snap_label_.clear();
+  if (snap_due_ >= 0 && snap_due_ < static_cast<long>(snaps_.size())) snap_label_ = label_of(snaps_[snap_due_]);
   servo_[1].integral = s[7];
   servo_[2].integral = s[8];
   finishing_ = s[6] != 0;

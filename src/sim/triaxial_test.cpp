@@ -182,11 +182,22 @@ void TriaxialTest::setup_new() {
     std::fflush(stdout);
   }
   enter_stage("rearrange");
-  write_results("running");
 }
 
 void TriaxialTest::setup_restart(const std::string& path) {
   CheckpointData d = read_checkpoint(path);
+  // the folders of the output (a checkpoint may have been copied into a new output.dir alone)
+  std::string err;
+  if (comm_.is_master()) {
+    try {
+      fs::create_directories(dir_ + "/snapshots");
+      fs::create_directories(dir_ + "/checkpoints");
+    } catch (const std::exception& e) {
+      err = "cannot prepare output folder '" + dir_ + "': " + e.what();
+    }
+  }
+  comm_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
   SimSettings s;
   s.skin = cfg_.get_real("neighbor.skin_rel") * d50_;
   s.local_damping = cfg_.get_real("integration.local_damping");
@@ -443,6 +454,7 @@ int TriaxialTest::run() {
   t_start_ = t_last_progress_ = t_last_ckpt_ = t_last_results_ = now_s();
   step_at_start_ = sim_->step_count();
   try {
+    write_results("running");
     while (true) {
       RunControl ctrl(*stage_, cfg_.get_int("checkpoint.interval_steps"), cfg_.get_real("checkpoint.interval_minutes"),
                       opt_.halt_after_steps, t_last_ckpt_);

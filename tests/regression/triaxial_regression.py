@@ -2,18 +2,20 @@
 """Regression tests of the true triaxial test (issue 4), driven through dem_triaxial.
 
 Run by ctest (tests/CMakeLists.txt) with the Debian python3 (h5py, numpy). One uninterrupted
-reduced run (`ref`, np = 2) is shared by the checks; a second run halts at the end of the
-isotropic stage (`halt-iso`); from its checkpoint the restart tests continue at np = 2 and
-np = 1 and the b = 0 / b = 1 checks shear the same isotropic sample:
+reduced run (`ref`, np = 2) is shared by every check; it writes a checkpoint every
+checkpoint.interval_steps and keeps them all. From its last checkpoint in the isotropic stage
+(C1) a second run continues at np 2 and halts in the middle of the shear (`halt-shear`: exit
+code 3 + checkpoint); from that checkpoint the restart tests continue at np 2 and np 1 and must
+reproduce `ref` bit for bit; the b = 0 / b = 1 checks also continue from C1 (the end of the
+isotropic compression, then the shear at their b):
 
-  ref          uninterrupted run, np 2, b = 0.5                         (fixture tt_ref)
-  halt-iso     from scratch, np 2, --halt-after-steps = the last isotropic
-               step of ref: exit 3 + checkpoint                         (fixture tt_halt_iso)
-  halt-shear   copy of halt-iso, --restart auto at np 2, halted again in
-               the middle of the shear: exit 3 + checkpoint             (fixture tt_halt_shear)
+  ref          uninterrupted run, np 2, b = 0.5                          (fixture tt_ref)
+  halt-shear   C1 of ref, --restart auto at np 2, --halt-after-steps M2
+               in the shear: exit 3 + checkpoint at M2                   (fixture tt_halt_shear)
   restart NP   copy of halt-shear, --restart auto at np NP to the end,
                compared with ref bit for bit
-  check-isotropic / check-shear / check-lw   read a finished run
+  shear-b B    C1 of ref, --restart auto --set shear.b=B at np 2, then check-shear
+  check-isotropic / check-shear / check-lw   read the finished ref
 
 Every check prints the numbers it tested. No check depends on wall-clock time.
 """
@@ -38,18 +40,23 @@ B_TOL = 0.02                # measured b within +-0.02 of the target
 # Love-Weber vs wall stress. The Love-Weber tensor here includes the wall contacts (branch =
 # contact point - centre), so for the box as a whole
 #   sigma_wall_ii - lw_ii = -(1/V) sum_p (x_p - c)_i F_p,i ,
-# F_p the net contact force on particle p and c the box centre (the boundary term x_c (x) f_c
-# of the walls is exactly the wall-stress definition of SPEC §4 when taken about the centre,
-# and the particle-particle terms of x_c (x) f_c cancel pairwise). It vanishes in static
-# equilibrium; besides it only the contact point on a wall (taken mid-overlap, not on the
-# plane) differs, by overlap/L ~ 1e-4. The residual is bounded by (L_i/2) sum_p |F_p| / V, i.e.
-# by ~ (L_i/2)/d * (N/N_c) * unbalanced_ratio ~ 5 * 0.5 * unbalanced_ratio relative to the
-# stress, and the random signs of F_p cancel most of it. At the end of isotropic compression
-# (unbalanced ratio < 1e-4) that is < 0.1 %; during shear at I = 1e-3 the unbalanced ratio stays
-# below ~4e-3 (recorded in the same rows), i.e. < 1 %. Bounds used:
-LW_TOL_ISO = 0.002          # relative, every axis, last isotropic row
-LW_TOL_SHEAR = 0.01         # relative, every axis, every shear row past 0.5 % axial strain
-LW_OFFDIAG_TOL = 0.01       # |lw_ij| / p for i != j (walls are frictionless: no shear on the boundary)
+# F_p the net contact force on particle p and c the box centre: the boundary term
+# (1/V) sum x_c (x) f_c of the walls, taken about the centre, is exactly the wall stress of SPEC
+# §4 (mean of the two walls' forces / face area), and the particle-particle terms of x_c (x) f_c
+# cancel pairwise. Besides that residual only the contact point on a wall (taken mid-overlap,
+# not on the plane) differs, by overlap/L ~ 1e-4. The residual vanishes in static equilibrium and
+# is bounded by (L_i/2) sum_p |F_p| / V, i.e. relative to the stress by about
+#   3 (L_i/2)/d50 * N/(N_c + N_wall) * unbalanced_ratio ~ 3 * 5 * 0.33 * unbalanced_ratio
+# (sigma V ~ sum |f| d / 3). Local damping biases F_p along the particle velocity, and in a
+# deforming sample the velocity grows with x - c, so the residual is systematic, not random (it
+# has the sign of the strain rate of the axis). At the end of isotropic compression (unbalanced
+# ratio < 1e-4) that gives < 0.05 %; during shear at I = 1e-3 the unbalanced ratio stays below
+# ~4e-3 (printed from the same rows), i.e. < 2 %. Bounds used (relative, every axis):
+LW_TOL_ISO = 0.002          # last isotropic row
+LW_TOL_SHEAR = 0.02         # every shear row past 0.5 % axial strain
+# The off-diagonal lw_xy, lw_yz, lw_xz are printed, not checked: frictionless rigid walls carry
+# no shear force but do carry couples (a non-uniform pressure over a face), so the boundary
+# stress has off-diagonal terms the wall stresses (normal only) do not show.
 
 
 def log(*a):
@@ -145,31 +152,48 @@ def expect_halted(d, step):
     log(f"halted: status '{s}', checkpoint {os.path.basename(ck)}")
 
 
-def cmd_halt_iso(ctx, a):
-    ref = Run(ctx.dir("ref"))
-    m1 = last_isotropic_step(ref)
-    shutil.rmtree(ctx.dir("halt_iso"), ignore_errors=True)
-    ctx.run(2, "halt_iso", "--halt-after-steps", str(m1), expect=3)
-    expect_halted(ctx.dir("halt_iso"), m1)
-    with h5py.File(newest_checkpoint(ctx.dir("halt_iso")), "r") as f:
-        stage = f.attrs["stage"]
-        stage = stage.decode() if isinstance(stage, bytes) else stage
-    if stage != "shear":
-        fail(f"the checkpoint at the last isotropic step holds stage '{stage}', expected 'shear' (just entered)")
+def isotropic_checkpoint(ref):
+    """C1: the newest checkpoint of ref written in the isotropic stage."""
+    best = None
+    for p in sorted(glob.glob(os.path.join(ref.d, "checkpoints", "ckpt_*.h5"))):
+        with h5py.File(p, "r") as f:
+            st = f.attrs["stage"]
+            st = st.decode() if isinstance(st, bytes) else st
+        if st == "isotropic":
+            best = p
+    if best is None:
+        fail("ref has no checkpoint in the isotropic stage (checkpoint.interval_steps / checkpoint.keep)")
+    return best
+
+
+def from_checkpoint(ctx, name, ck):
+    """A fresh output folder holding one checkpoint of another run (the restart makes the rest)."""
+    d = ctx.dir(name)
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(os.path.join(d, "checkpoints"))
+    shutil.copy(ck, os.path.join(d, "checkpoints"))
+    log(f"{name}: from {ck}")
 
 
 def mid_shear_step(ref):
-    st, step = ref.col("stage"), ref.col("step")
-    sh = step[st == 4]
-    m1 = last_isotropic_step(ref)
-    # the middle of the shear, off the periodic checkpoint and output steps
-    return int((m1 + int(sh[-1])) // 2) | 1
+    """The halt step in the middle of the shear: the step whose controller decision flags the
+    snapshot at eps1 = 0.75 % for the next step (the snapshot file records the step that wrote
+    it, step + 1). The checkpoint then carries a pending snapshot and its label: the hardest
+    state to carry over, and any step of the shear would do for the rest."""
+    path = os.path.join(ref.d, "snapshots", "eps1_00.75_pct.h5")
+    if not os.path.exists(path):
+        fail(f"{path} is missing (shear.snapshot_strains_pct of the test config holds 0.75)")
+    with h5py.File(path, "r") as f:
+        m2 = int(f.attrs["step"])
+    if not last_isotropic_step(ref) < m2 < int(ref.col("step")[-1]):
+        fail(f"the 0.75 % snapshot step {m2} is not inside the shear")
+    return m2
 
 
 def cmd_halt_shear(ctx, a):
     ref = Run(ctx.dir("ref"))
     m2 = mid_shear_step(ref)
-    ctx.copy("halt_iso", "halt_shear")
+    from_checkpoint(ctx, "halt_shear", isotropic_checkpoint(ref))
     ctx.run(2, "halt_shear", "--restart", "auto", "--halt-after-steps", str(m2), expect=3)
     expect_halted(ctx.dir("halt_shear"), m2)
 
@@ -177,19 +201,20 @@ def cmd_halt_shear(ctx, a):
 def cmd_restart(ctx, a):
     name = f"restart_np{a.np}"
     ctx.copy("halt_shear", name)
-    out = ctx.run(a.np, name, "--restart", "auto")
+    ctx.run(a.np, name, "--restart", "auto")
     compare_runs(ctx.dir("ref"), ctx.dir(name))
 
 
 def cmd_shear_b(ctx, a):
     name = f"shear_b{a.b:g}"
-    ctx.copy("halt_iso", name)
+    from_checkpoint(ctx, name, isotropic_checkpoint(Run(ctx.dir("ref"))))
     ctx.run(2, name, "--restart", "auto", "--set", f"shear.b={a.b!r}")
     r = Run(ctx.dir(name))
     if r.attrs["status"] != "complete":
         fail("status: " + r.attrs["status"])
     if r.cfg["shear"]["b"] != a.b:
         fail(f"the run used shear.b = {r.cfg['shear']['b']}, expected {a.b}")
+    check_isotropic(r)
     check_shear(r, a.b)
 
 
@@ -278,11 +303,8 @@ def check_lw(run):
             if not np.all(np.abs(rel) <= tol):
                 bad.append(f"{label}: lw_{c} differs from sigma{i + 1} by up to {100 * rel[k]:+.4f} %")
         p = run.col("p")[idx]
-        for c in ("xy", "yz", "xz"):
-            off = np.abs(run.col(f"lw_{c}")[idx]) / p
-            log(f"{label}: |lw_{c}|/p up to {off.max():.2e} (bound {LW_OFFDIAG_TOL:g})")
-            if not np.all(off <= LW_OFFDIAG_TOL):
-                bad.append(f"{label}: |lw_{c}|/p = {off.max():.3e}")
+        log(f"{label}: off-diagonal (not checked) |lw_xy|, |lw_yz|, |lw_xz| / p up to "
+            + ", ".join(f"{(np.abs(run.col(f'lw_{c}')[idx]) / p).max():.2e}" for c in ("xy", "yz", "xz")))
         unb = run.col("unbalanced_ratio")[idx]
         log(f"{label}: unbalanced ratio up to {unb.max():.2e}")
     if bad:
@@ -429,7 +451,6 @@ def main():
     ap.add_argument("--out", required=True, help="root folder of the runs")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sub.add_parser("ref")
-    sub.add_parser("halt-iso")
     sub.add_parser("halt-shear")
     p = sub.add_parser("restart")
     p.add_argument("--np", type=int, required=True)
@@ -446,8 +467,6 @@ def main():
     ctx = Ctx(a)
     if a.cmd == "ref":
         cmd_ref(ctx, a)
-    elif a.cmd == "halt-iso":
-        cmd_halt_iso(ctx, a)
     elif a.cmd == "halt-shear":
         cmd_halt_shear(ctx, a)
     elif a.cmd == "restart":

@@ -100,6 +100,8 @@ class ShearStage : public StageController {
   double progress(const SyncData& d, const Walls& w, long step) const override;
   /// The snapshot label due at the last observe step ("" when none).
   const std::string& snapshot_label() const { return snap_label_; }
+  /// Snapshot label of an axial strain [%], e.g. "eps1_05.00_pct".
+  static std::string label_of(double eps1_pct);
 
  private:
   long start_;
@@ -111,6 +113,7 @@ class ShearStage : public StageController {
   double next_out_ = 0;
   std::size_t next_snap_ = 0;
   std::string snap_label_;
+  long snap_due_ = -1;  ///< index of the snapshot decided at the last step (saved: written after a restart)
   bool finishing_ = false;
 };
 

@@ -1,0 +1,256 @@
+#!/usr/bin/python3
+"""Bad input of dem_triaxial (issue 4): every case must end with a clear message that names the
+key or file and the valid range (or what a valid file is), a non-zero exit code (2: input
+error), and leave the output folder exactly as it was: not created when it did not exist, every
+file byte-identical (sha256) and no file or folder added when it held results.
+
+  bad_input.py --exe build/bin/dem_triaxial --mpiexec mpiexec --work DIR [--markdown docs/bad_input.md]
+
+A tiny real run (sample.scale 0.15, halted after 30 steps at np 2) provides a real results
+folder and a real checkpoint to damage. --markdown writes the table of every case with the
+message the driver printed.
+"""
+import argparse
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+
+import h5py
+
+EXIT_INPUT = 2
+
+
+def tree_digest(d):
+    """Every file and folder under d with its sha256 (folders: None)."""
+    out = {}
+    for root, dirs, files in os.walk(d):
+        for x in dirs:
+            out[os.path.relpath(os.path.join(root, x), d) + "/"] = None
+        for x in files:
+            p = os.path.join(root, x)
+            with open(p, "rb") as f:
+                out[os.path.relpath(p, d)] = hashlib.sha256(f.read()).hexdigest()
+    return out
+
+
+class Runner:
+    def __init__(self, a):
+        self.exe, self.mpiexec, self.work = a.exe, a.mpiexec, a.work
+        shutil.rmtree(self.work, ignore_errors=True)
+        os.makedirs(self.work)
+        self.rows, self.failures = [], []
+
+    def cmd(self, np_, args):
+        base = [self.exe] if np_ == 1 else [self.mpiexec, "-n", str(np_), "--oversubscribe", self.exe]
+        return base + args
+
+    def run(self, np_, args):
+        p = subprocess.run(self.cmd(np_, args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        return p.returncode, p.stdout, p.stderr
+
+    def tiny_run(self, name):
+        """A real output folder: results.h5, timeseries.csv, snapshots/, checkpoints/ckpt_*.h5."""
+        d = os.path.join(self.work, name)
+        rc, out, err = self.run(2, ["--set", "sample.scale=0.15", "--set", f"output.dir={d}", "--quiet",
+                                    "--halt-after-steps", "30"])
+        if rc != 3:
+            sys.exit(f"setup: the tiny run exited with {rc} (expected 3 = halted):\n{out}\n{err}")
+        ck = os.path.join(d, "checkpoints", "ckpt_000000000030.h5")
+        if not os.path.exists(ck) or not os.path.exists(os.path.join(d, "results.h5")):
+            sys.exit("setup: the tiny run left no checkpoint/results")
+        return d, ck
+
+    def case(self, name, what, args, expect, np_=1, out_dir=None, watch=None):
+        """Run one bad input. out_dir: a folder that must not come into existence; watch: a
+        folder that must stay byte-identical. expect: substrings the message must contain."""
+        before = tree_digest(watch) if watch else None
+        rc, out, err = self.run(np_, args)
+        msg = " ".join(l.strip() for l in err.splitlines() if l.strip().startswith("error:"))
+        problems = []
+        if rc == 0:
+            problems.append("exit code 0")
+        elif rc != EXIT_INPUT:
+            problems.append(f"exit code {rc}, expected {EXIT_INPUT} (input error)")
+        if not msg:
+            problems.append("no 'error:' message on stderr")
+        for s in expect:
+            if s not in msg:
+                problems.append(f"message lacks '{s}'")
+        if out_dir and os.path.exists(out_dir):
+            problems.append(f"created {out_dir}: {sorted(tree_digest(out_dir))}")
+        if watch:
+            after = tree_digest(watch)
+            if after != before:
+                changed = sorted(k for k in set(before) | set(after) if before.get(k, "-") != after.get(k, "-"))
+                problems.append(f"changed in {watch}: {changed}")
+        status = "ok" if not problems else "FAIL: " + "; ".join(problems)
+        print(f"[{name}] exit {rc}: {msg}\n    -> {status}", flush=True)
+        shown = [a.replace(self.work + "/", "") for a in args]
+        self.rows.append((name, what, ("mpiexec -n 2 " if np_ > 1 else "") + "dem_triaxial " + " ".join(shown), rc,
+                          msg.replace(self.work + "/", ""), status))
+        if problems:
+            self.failures.append(name)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--exe", required=True)
+    ap.add_argument("--mpiexec", default="mpiexec")
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--markdown")
+    a = ap.parse_args()
+    r = Runner(a)
+    w = r.work
+
+    def fresh(name):
+        return os.path.join(w, name, "out")
+
+    def cfg_file(name, text):
+        os.makedirs(os.path.join(w, name), exist_ok=True)
+        p = os.path.join(w, name, "bad.toml")
+        with open(p, "w") as f:
+            f.write(text)
+        return p
+
+    # ---- values out of range, from --set and from a file
+    o = fresh("shear_b_above")
+    r.case("shear_b_above", "shear.b > 1", ["--set", "shear.b=1.5", "--set", f"output.dir={o}"],
+           ["'shear.b'", "1.5", "[0, 1]"], out_dir=o)
+    o = fresh("shear_b_below")
+    p = cfg_file("shear_b_below", f'[shear]\nb = -0.2\n[output]\ndir = "{o}"\n')
+    r.case("shear_b_below", "shear.b < 0 (config file)", [p], [p, "'shear.b'", "-0.2", "[0, 1]"], out_dir=o)
+    o = fresh("sigma0_zero")
+    r.case("sigma0_zero", "isotropic.sigma0_kPa = 0", ["--set", "isotropic.sigma0_kPa=0", "--set", f"output.dir={o}"],
+           ["'isotropic.sigma0_kPa'", "(0, 1000000]"], out_dir=o)
+    o = fresh("sigma0_negative")
+    p = cfg_file("sigma0_negative", f'[isotropic]\nsigma0_kPa = -100.0\n[output]\ndir = "{o}"\n')
+    r.case("sigma0_negative", "isotropic.sigma0_kPa < 0 (config file)", [p],
+           [p, "'isotropic.sigma0_kPa'", "-100", "(0, 1000000]"], out_dir=o)
+    o = fresh("rc_100")
+    r.case("rc_100", "sample.rubber_content_pct = 100",
+           ["--set", "sample.rubber_content_pct=100", "--set", f"output.dir={o}"],
+           ["'sample.rubber_content_pct'", "[0, 100)"], out_dir=o)
+    o = fresh("rc_negative")
+    r.case("rc_negative", "sample.rubber_content_pct < 0",
+           ["--set", "sample.rubber_content_pct=-5", "--set", f"output.dir={o}"],
+           ["'sample.rubber_content_pct'", "[0, 100)"], out_dir=o)
+    # ---- PSD not monotonic
+    o = fresh("psd_diameters")
+    r.case("psd_diameters", "sand PSD with decreasing diameters",
+           ["--set", "sample.sand_psd=[[1.0, 0], [0.9, 50], [1.9, 100]]", "--set", f"output.dir={o}"],
+           ["'sample.sand_psd'", "not monotonic", "row 2", "valid:"], out_dir=o)
+    o = fresh("psd_passing")
+    p = cfg_file("psd_passing", f'[sample]\nsand_psd = [[1.0, 0], [1.5, 60], [1.7, 40], [1.9, 100]]\n'
+                                f'[output]\ndir = "{o}"\n')
+    r.case("psd_passing", "sand PSD with decreasing % passing (config file)", [p],
+           [p, "'sample.sand_psd'", "not monotonic", "row 3", "valid:"], out_dir=o)
+    # ---- box smaller than the largest particle
+    o = fresh("scale_tiny")
+    r.case("scale_tiny", "sample.scale tiny: box < largest particle",
+           ["--set", "sample.scale=0.01", "--set", f"output.dir={o}"],
+           ["'sample.scale'", "valid: sample.scale >="], out_dir=o)
+    o = fresh("box_small")
+    r.case("box_small", "sample.box_mm smaller than the largest particle",
+           ["--set", "sample.box_mm=[1.5, 1.5, 1.5]", "--set", f"output.dir={o}"],
+           ["'sample.box_mm'", "'sample.scale'", "valid: sample.scale >="], out_dir=o)
+    o = fresh("box_rubber")
+    r.case("box_rubber", "reduced box too small for the 5 mm rubber",
+           ["--set", "sample.scale=0.3", "--set", "sample.rubber_content_pct=10", "--set", f"output.dir={o}"],
+           ["'sample.scale'", "'sample.rubber_psd'", "valid: sample.scale >="], out_dir=o)
+    o = fresh("placement")
+    r.case("placement", "placement impossible (sample.placement_radius_factor = 1)",
+           ["--set", "sample.scale=0.15", "--set", "sample.placement_radius_factor=1.0", "--set", f"output.dir={o}",
+            "--quiet"], ["'sample.placement_radius_factor'", "valid range"], out_dir=o)
+    # ---- other config errors
+    o = fresh("config_missing")
+    r.case("config_missing", "config file does not exist",
+           [os.path.join(w, "no_such.toml"), "--set", f"output.dir={o}"], ["no_such.toml", "cannot be opened"],
+           out_dir=o)
+    o = fresh("unknown_key")
+    r.case("unknown_key", "unknown key", ["--set", "shear.bb=0.5", "--set", f"output.dir={o}"],
+           ["unknown key 'shear.bb'"], out_dir=o)
+    o = fresh("wrong_type")
+    r.case("wrong_type", "wrong type", ["--set", "shear.b=[0.5]", "--set", f"output.dir={o}"],
+           ["'shear.b'", "must be a number"], out_dir=o)
+
+    # ---- restart files
+    tiny, ck = r.tiny_run("tiny")
+    os.makedirs(os.path.join(w, "files"))
+    txt = os.path.join(w, "files", "ckpt_text.h5")
+    with open(txt, "w") as f:
+        f.write("this is not a checkpoint\n")
+    o = fresh("restart_text")
+    r.case("restart_text", "restart file is a text file", ["--restart", txt, "--set", f"output.dir={o}"],
+           [txt, "not an HDF5 file"], out_dir=o)
+    o = fresh("restart_not_ckpt")
+    res = os.path.join(w, "files", "results.h5")
+    shutil.copy(os.path.join(tiny, "results.h5"), res)
+    r.case("restart_not_ckpt", "restart file is HDF5 but not a checkpoint (a results.h5)",
+           ["--restart", res, "--set", f"output.dir={o}"], [res, "not a checkpoint"], out_dir=o)
+    trunc = os.path.join(w, "files", "ckpt_truncated.h5")
+    shutil.copy(ck, trunc)
+    size = os.path.getsize(trunc)
+    subprocess.run(["truncate", "-s", str(size // 2), trunc], check=True)
+    o = fresh("restart_truncated")
+    r.case("restart_truncated", f"checkpoint truncated to half ({size // 2} of {size} bytes)",
+           ["--restart", trunc, "--set", f"output.dir={o}"], [trunc, "truncated"], out_dir=o)
+    o = fresh("restart_truncated_np2")
+    r.case("restart_truncated_np2", "the same at np 2", ["--restart", trunc, "--set", f"output.dir={o}"],
+           [trunc, "truncated"], np_=2, out_dir=o)
+    corrupt = os.path.join(w, "files", "ckpt_corrupt.h5")
+    shutil.copy(ck, corrupt)
+    with h5py.File(corrupt, "r") as f:
+        off = f["particles/state"].id.get_offset()  # contiguous dataset: byte offset of its data
+    with open(corrupt, "r+b") as f:
+        f.seek(off + 8 * 3)  # x of the first particle
+        b = f.read(1)
+        f.seek(off + 8 * 3)
+        f.write(bytes([b[0] ^ 0x01]))
+    o = fresh("restart_corrupt")
+    r.case("restart_corrupt", "checkpoint with one flipped bit in a particle position",
+           ["--restart", corrupt, "--set", f"output.dir={o}"], [corrupt, "checksum"], out_dir=o)
+    o = fresh("restart_missing")
+    r.case("restart_missing", "restart file does not exist",
+           ["--restart", os.path.join(w, "files", "nope.h5"), "--set", f"output.dir={o}"], ["nope.h5", "does not exist"],
+           out_dir=o)
+    # --restart auto finds a truncated newest checkpoint in the output folder
+    auto = os.path.join(w, "auto_truncated")
+    shutil.copytree(tiny, auto)
+    ack = os.path.join(auto, "checkpoints", os.path.basename(ck))
+    subprocess.run(["truncate", "-s", str(os.path.getsize(ack) // 3), ack], check=True)
+    r.case("restart_auto_truncated", "--restart auto, newest checkpoint of output.dir truncated",
+           ["--restart", "auto", "--set", f"output.dir={auto}"], [ack, "truncated"], np_=2, watch=auto)
+
+    # ---- an output folder that already holds results
+    r.case("existing_results", "output.dir holds results, no --overwrite",
+           ["--set", "sample.scale=0.15", "--set", f"output.dir={tiny}"],
+           [f"'{tiny}'", "already holds results", "--overwrite"], watch=tiny)
+    r.case("existing_results_np2", "the same at np 2", ["--set", "sample.scale=0.15", "--set", f"output.dir={tiny}"],
+           [f"'{tiny}'", "already holds results", "--overwrite"], np_=2, watch=tiny)
+    r.case("existing_results_overwrite_bad", "--overwrite, but the sample cannot be generated",
+           ["--set", "sample.scale=0.15", "--set", "sample.placement_radius_factor=1.0", "--set", f"output.dir={tiny}",
+            "--overwrite", "--quiet"], ["'sample.placement_radius_factor'"], watch=tiny)
+
+    if a.markdown:
+        with open(a.markdown, "w") as f:
+            f.write("# Bad input of `dem_triaxial`\n\n"
+                    "Every case below is run by the `badinput` test (`tests/regression/bad_input.py`, "
+                    "`ctest -L badinput`). Each must exit with code 2 (input error), print a message naming "
+                    "the key or file and the valid range (or what a valid file is), and leave the output folder "
+                    "as it was: not created when it did not exist, and every file byte-identical (sha256, "
+                    "nothing added) when it already held results. Paths are relative to the test's work folder; "
+                    "`tiny/` is a real output folder (sample.scale 0.15, halted after 30 steps at np 2) and "
+                    "`files/` holds the damaged restart files made from its checkpoint.\n\n"
+                    "| case | bad input | command | exit | message | result |\n|---|---|---|---|---|---|\n")
+            for name, what, cmd, rc, msg, status in r.rows:
+                esc = lambda s: s.replace("|", "\\|")
+                f.write(f"| {name} | {esc(what)} | `{esc(cmd)}` | {rc} | {esc(msg)} | {esc(status)} |\n")
+        print("wrote " + a.markdown)
+    print(f"{len(r.rows)} cases, {len(r.failures)} failed" + (": " + ", ".join(r.failures) if r.failures else ""))
+    sys.exit(1 if r.failures else 0)
+
+
+if __name__ == "__main__":
+    main()
