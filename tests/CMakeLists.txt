@@ -39,7 +39,7 @@ set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit
 # "regression" and "badinput"). One uninterrupted reduced run (fixture tt_ref, np 2) is shared by
 # the checks of the isotropic end state, the servo during shearing and the Love-Weber stress. From
 # its last isotropic checkpoint a run halts in the middle of the shear (tt_halt_shear, exit 3);
-# the restarts from there at np 2 and np 1 must reproduce tt_ref bit for bit; the b = 0 and b = 1
+# the restarts from there at np 2, 1 and 3 must reproduce tt_ref bit for bit; the b = 0 and b = 1
 # runs continue the same isotropic checkpoint. See tests/regression/triaxial_regression.py.
 set(DEM_PYTHON /usr/bin/python3)  # Debian's python3 with h5py and numpy (python3-h5py)
 set(DEM_REG_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
@@ -66,6 +66,7 @@ dem_regression(triaxial_love_weber_vs_wall PROCESSORS 1 REQUIRES tt_ref ARGS che
 dem_regression(triaxial_halt_shear         PROCESSORS 2 SETUP tt_halt_shear REQUIRES tt_ref ARGS halt-shear)
 dem_regression(triaxial_restart_same_np    PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 2)
 dem_regression(triaxial_restart_np1        PROCESSORS 1 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 1)
+dem_regression(triaxial_restart_np3        PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 3)
 dem_regression(triaxial_shear_servo_b0     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 0)
 dem_regression(triaxial_shear_servo_b1     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 1)
 

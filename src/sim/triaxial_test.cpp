@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -65,6 +66,19 @@ ContactTable stage_table(const Config& cfg, const std::string& stage) {
     t[ContactType::RubberRubber].mu = cfg.get_real("isotropic.mu_rr");
   }
   return t;
+}
+
+/// Solid volume of the particles at full size [m^3], summed in id order with one formula: a new
+/// run (particles in generation order) and a restart (in checkpoint order, which depends on the
+/// ranks) must get the same bits, or the porosity column would differ after a restart.
+double solid_volume(const std::vector<Simulation::InitialParticle>& parts) {
+  std::vector<std::pair<ParticleId, double>> r;
+  r.reserve(parts.size());
+  for (const auto& p : parts) r.emplace_back(p.id, p.radius0);
+  std::sort(r.begin(), r.end());
+  double v = 0;
+  for (const auto& [id, R] : r) v += 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  return v;
 }
 
 bool holds_results(const std::string& dir) {
@@ -145,9 +159,9 @@ void TriaxialTest::setup_new() {
     p.x = g.x;
     p.v = p.w = Vec3::Zero();
     parts.push_back(p);
-    solid_volume_full_ += 4.0 / 3.0 * std::numbers::pi * g.radius * g.radius * g.radius;
   }
   n_particles_ = static_cast<long>(parts.size());
+  solid_volume_full_ = solid_volume(parts);
   if (comm_.is_master() && !opt_.quiet) {
     std::printf("[dem] sample: %s\n", smp.describe().c_str());
     std::printf("[dem] box %.2f x %.2f x %.2f mm, generation porosity %.3f%s\n", spec.box.size()[0] * 1e3,
@@ -214,7 +228,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   w.pos = d.meta.wall_pos;
   w.vel = d.meta.wall_vel;
   n_particles_ = static_cast<long>(d.particles.size());
-  for (const auto& p : d.particles) solid_volume_full_ += 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius0, 3);
+  solid_volume_full_ = solid_volume(d.particles);
   sim_->initialize(d.particles, w, d.meta.growth);
   sim_->install_history(d.pairs, d.walls);
   sim_->set_clock(d.meta.step, d.meta.time);

@@ -120,13 +120,13 @@ def main():
            ["'shear.b'", "1.5", "[0, 1]"], out_dir=o)
     o = fresh("shear_b_below")
     p = cfg_file("shear_b_below", f'[shear]\nb = -0.2\n[output]\ndir = "{o}"\n')
-    r.case("shear_b_below", "shear.b < 0 (config file)", [p], [p, "'shear.b'", "-0.2", "[0, 1]"], out_dir=o)
+    r.case("shear_b_below", "shear.b < 0 (config file: `[shear] b = -0.2`)", [p], [p, "'shear.b'", "-0.2", "[0, 1]"], out_dir=o)
     o = fresh("sigma0_zero")
     r.case("sigma0_zero", "isotropic.sigma0_kPa = 0", ["--set", "isotropic.sigma0_kPa=0", "--set", f"output.dir={o}"],
            ["'isotropic.sigma0_kPa'", "(0, 1000000]"], out_dir=o)
     o = fresh("sigma0_negative")
     p = cfg_file("sigma0_negative", f'[isotropic]\nsigma0_kPa = -100.0\n[output]\ndir = "{o}"\n')
-    r.case("sigma0_negative", "isotropic.sigma0_kPa < 0 (config file)", [p],
+    r.case("sigma0_negative", "isotropic.sigma0_kPa < 0 (config file: `[isotropic] sigma0_kPa = -100.0`)", [p],
            [p, "'isotropic.sigma0_kPa'", "-100", "(0, 1000000]"], out_dir=o)
     o = fresh("rc_100")
     r.case("rc_100", "sample.rubber_content_pct = 100",
@@ -144,7 +144,8 @@ def main():
     o = fresh("psd_passing")
     p = cfg_file("psd_passing", f'[sample]\nsand_psd = [[1.0, 0], [1.5, 60], [1.7, 40], [1.9, 100]]\n'
                                 f'[output]\ndir = "{o}"\n')
-    r.case("psd_passing", "sand PSD with decreasing % passing (config file)", [p],
+    r.case("psd_passing", "sand PSD with decreasing % passing (config file: "
+           "`[sample] sand_psd = [[1.0, 0], [1.5, 60], [1.7, 40], [1.9, 100]]`)", [p],
            [p, "'sample.sand_psd'", "not monotonic", "row 3", "valid:"], out_dir=o)
     # ---- box smaller than the largest particle
     o = fresh("scale_tiny")

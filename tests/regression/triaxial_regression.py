@@ -317,8 +317,9 @@ def same_bits(a, b):
     a, b = np.asarray(a), np.asarray(b)
     if a.shape != b.shape or a.dtype != b.dtype:
         return False
-    if a.dtype.kind == "f":
-        return np.array_equal(a.view(np.uint8), b.view(np.uint8))
+    if a.dtype.kind == "f":  # bitwise: tells -0.0 from 0.0 and compares NaNs
+        return np.array_equal(np.ascontiguousarray(a).reshape(-1).view(np.uint8),
+                              np.ascontiguousarray(b).reshape(-1).view(np.uint8))
     return np.array_equal(a, b)
 
 
@@ -461,6 +462,9 @@ def main():
     p = sub.add_parser("check-shear")
     p.add_argument("--run", default="ref")
     p.add_argument("--b", type=float, required=True)
+    p = sub.add_parser("compare", help="compare two finished runs bit for bit")
+    p.add_argument("a")
+    p.add_argument("b")
     p = sub.add_parser("check-lw")
     p.add_argument("--run", default="ref")
     a = ap.parse_args()
@@ -477,6 +481,8 @@ def main():
         check_isotropic(Run(ctx.dir(a.run)))
     elif a.cmd == "check-shear":
         check_shear(Run(ctx.dir(a.run)), a.b)
+    elif a.cmd == "compare":
+        compare_runs(ctx.dir(a.a), ctx.dir(a.b))
     elif a.cmd == "check-lw":
         check_lw(Run(ctx.dir(a.run)))
 
