@@ -34,12 +34,13 @@ std::string check_psd(const ConfigValue& v) {
   if (t.back()[1] != 100.0) return "last point must have 100 % passing" + valid;
   for (size_t i = 1; i < t.size(); ++i) {
     if (!(t[i][0] > t[i - 1][0]))
-      return "not monotonic: diameter " + to_toml_value(ConfigValue(t[i][0])) + " mm of row " + std::to_string(i + 1) +
-             " does not exceed " + to_toml_value(ConfigValue(t[i - 1][0])) + " mm of row " + std::to_string(i) + valid;
+      return "not monotonic: diameters must increase strictly (" + to_toml_value(ConfigValue(t[i][0])) +
+             " mm in row " + std::to_string(i + 1) + " after " + to_toml_value(ConfigValue(t[i - 1][0])) +
+             " mm in row " + std::to_string(i) + ")" + valid;
     if (t[i][1] < t[i - 1][1])
-      return "not monotonic: percent passing " + to_toml_value(ConfigValue(t[i][1])) + " of row " +
-             std::to_string(i + 1) + " is below " + to_toml_value(ConfigValue(t[i - 1][1])) + " of row " +
-             std::to_string(i) + valid;
+      return "not monotonic: percent passing must not decrease (" + to_toml_value(ConfigValue(t[i][1])) + " in row " +
+             std::to_string(i + 1) + " after " + to_toml_value(ConfigValue(t[i - 1][1])) + " in row " +
+             std::to_string(i) + ")" + valid;
   }
   return {};
 }

@@ -234,6 +234,16 @@ def main():
            ["--set", "sample.scale=0.15", "--set", "sample.placement_radius_factor=1.0", "--set", f"output.dir={tiny}",
             "--overwrite", "--quiet"], ["'sample.placement_radius_factor'"], watch=tiny)
 
+    # ---- a rank-0-only write failing during the run at np 2 (not input, but it used to hang the
+    # other rank forever): results.h5.tmp is a folder, so rank 0 cannot write results.h5. The run
+    # must end on every rank with a non-zero exit; the empty snapshots/ and checkpoints/ it made
+    # before the first write are allowed, a results.h5 is not.
+    io = os.path.join(w, "unwritable")
+    os.makedirs(os.path.join(io, "results.h5.tmp"))
+    r.case("unwritable_np2", "rank 0 cannot write results.h5 at np 2 (results.h5.tmp is a folder)",
+           ["--set", "sample.scale=0.15", "--set", f"output.dir={io}", "--quiet"], ["results.h5.tmp"], np_=2,
+           out_dir=os.path.join(io, "results.h5"))
+
     if a.markdown:
         with open(a.markdown, "w") as f:
             f.write("# Bad input of `dem_triaxial`\n\n"
@@ -243,7 +253,9 @@ def main():
                     "as it was: not created when it did not exist, and every file byte-identical (sha256, "
                     "nothing added) when it already held results. Paths are relative to the test's work folder; "
                     "`tiny/` is a real output folder (sample.scale 0.15, halted after 30 steps at np 2) and "
-                    "`files/` holds the damaged restart files made from its checkpoint.\n\n"
+                    "`files/` holds the damaged restart files made from its checkpoint. The last case is not bad "
+                    "input but a write failing on rank 0 only during the run: it must end every rank (it used to "
+                    "hang the others) and may leave the empty folders it made.\n\n"
                     "| case | bad input | command | exit | message | result |\n|---|---|---|---|---|---|\n")
             for name, what, cmd, rc, msg, status in r.rows:
                 esc = lambda s: s.replace("|", "\\|")

@@ -5,7 +5,7 @@ Run by ctest (tests/CMakeLists.txt) with the Debian python3 (h5py, numpy). One u
 reduced run (`ref`, np = 2) is shared by every check; it writes a checkpoint every
 checkpoint.interval_steps and keeps them all. From its last checkpoint in the isotropic stage
 (C1) a second run continues at np 2 and halts in the middle of the shear (`halt-shear`: exit
-code 3 + checkpoint); from that checkpoint the restart tests continue at np 2 and np 1 and must
+code 3 + checkpoint); from that checkpoint the restart tests continue at np 2, 1 and 3 and must
 reproduce `ref` bit for bit; the b = 0 / b = 1 checks also continue from C1 (the end of the
 isotropic compression, then the shear at their b):
 
