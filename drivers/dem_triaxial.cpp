@@ -29,7 +29,9 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", opt.overwrite, "allow an output folder that already holds results");
   app.add_flag("--quiet", opt.quiet, "no progress output");
   app.add_option("--stop-after", opt.stop_after, "end after a stage")->check(CLI::IsMember({"rearrange", "isotropic"}));
-  app.add_option("--halt-after-steps", opt.halt_after_steps, "checkpoint and stop after this many steps");
+  app.add_option("--halt-after-steps", opt.halt_after_steps,
+                 "checkpoint and stop (exit code 3) when the step count of the test (it carries over restarts) "
+                 "reaches this");
   app.add_flag("--print-config", print_config, "print every config key with its default and documentation, then exit");
   try {
     app.parse(argc, argv);

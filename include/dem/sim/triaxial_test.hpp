@@ -26,7 +26,8 @@ struct RunOptions {
   bool overwrite = false;       ///< allow an output folder that already holds results
   bool quiet = false;           ///< no progress line
   std::string stop_after;       ///< "", "rearrange" or "isotropic": end the run after that stage
-  long halt_after_steps = -1;   ///< checkpoint and stop after this many steps (tests)
+  long halt_after_steps = -1;   ///< checkpoint and stop when the step count (from the start of the test, not of
+                                ///< this run: it carries over restarts) reaches this (tests)
 };
 
 /// Exit codes of the run.
