@@ -1,13 +1,21 @@
 #include "dem/contact/contact_kernel.hpp"
 
 #include <cmath>
+#include <cstdlib>
 
 #include "dem/core/error.hpp"
 #include "dem/particles/particle_store.hpp"
 
 namespace dem {
 
+namespace detail {
+bool cpu_has_avx2();
+std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
+}  // namespace detail
+
 namespace {
+
+bool g_simd_off = false;
 
 bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0; }
 
@@ -17,14 +25,13 @@ bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohes
 }
 
 template <bool Options>
-void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs, std::size_t first) {
   const std::size_t np = pairs.size();
   const Vec3* __restrict x = ps.x.data();
   const Vec3* __restrict v = ps.v.data();
   const Vec3* __restrict w = ps.w.data();
   const double* __restrict R = ps.radius.data();
   const double* __restrict m = ps.mass.data();
-  const Material* __restrict mat = ps.mat.data();
   Vec3* __restrict f = ps.f.data();
   Vec3* __restrict t = ps.t.data();
   const std::int32_t* __restrict pi = pairs.i.data();
@@ -33,16 +40,17 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
   std::uint8_t* __restrict active = pairs.active.data();
   Vec3* __restrict pF = pairs.F.data();
   double* __restrict pFn = pairs.Fn.data();
+  const std::uint8_t* __restrict ptype = pairs.type.data();
   bool cohesive[kNumContactTypes];
   for (int c = 0; c < kNumContactTypes; ++c) cohesive[c] = Options && has_cohesion(table.type[c]);
 
-  for (std::size_t k = 0; k < np; ++k) {
+  for (std::size_t k = first; k < np; ++k) {
     const std::int32_t a = pi[k], b = pj[k];
     const double dx = x[b].x() - x[a].x(), dy = x[b].y() - x[a].y(), dz = x[b].z() - x[a].z();
     const double Ra = R[a], Rb = R[b];
     const double rsum = Ra + Rb;
     const double dist2 = dx * dx + dy * dy + dz * dz;
-    const ContactType ct = pair_type(mat[a], mat[b]);
+    const ContactType ct = static_cast<ContactType>(ptype[k]);
     const bool was_active = active[k] != 0;
     if (dist2 >= rsum * rsum && !(Options && was_active && cohesive[static_cast<int>(ct)])) {
       if (was_active) {
@@ -109,14 +117,32 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
     ps.f[a].setZero();
     ps.t[a].setZero();
   }
+  if (pairs.type.size() != pairs.size()) {
+    pairs.type.resize(pairs.size());
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+      pairs.type[k] = static_cast<std::uint8_t>(pair_type(ps.mat[pairs.i[k]], ps.mat[pairs.j[k]]));
+  }
   bool options = false;
   for (const auto& p : table.type) options |= uses_options(p);
   if (options) {
-    pair_loop<true>(ps, table, dt, pairs);
+    pair_loop<true>(ps, table, dt, pairs, 0);
   } else {
-    pair_loop<false>(ps, table, dt, pairs);
+    // the AVX2 path gives the same bits as the scalar one (tests/unit/test_kernel_simd.cpp)
+    const std::size_t done = simd_enabled() ? detail::pair_loop_avx2(ps, table, dt, pairs) : 0;
+    pair_loop<false>(ps, table, dt, pairs, done);
   }
 }
+
+bool simd_enabled() {
+#ifdef DEM_PEER_SURFACE_LEVER_ARM
+  return false;  // the test-only LAMMPS lever-arm variant exists in the scalar loop only
+#else
+  static const bool on = detail::cpu_has_avx2() && std::getenv("DEM_NO_SIMD") == nullptr;
+  return on && !g_simd_off;
+#endif
+}
+
+void set_simd(bool on) { g_simd_off = !on; }
 
 void compute_wall_contacts(ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
                            WallContactList& wl, WallSums& sums) {

@@ -10,7 +10,7 @@
 namespace dem {
 
 void PairList::clear() {
-  i.clear(); j.clear(); hist.clear(); active.clear();
+  i.clear(); j.clear(); hist.clear(); active.clear(); type.clear();
   F.clear(); Fn.clear();
 }
 
@@ -155,7 +155,10 @@ void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out) 
 
 void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs) {
   const std::size_t n = ps.size(), np = pairs.size();
-  if (np == 0) return;
+  if (np == 0) {
+    pairs.type.clear();
+    return;
+  }
   // rank of every local particle in global-id order
   std::vector<std::int32_t> by_id(n), rank(n);
   std::iota(by_id.begin(), by_id.end(), 0);
@@ -187,6 +190,9 @@ void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs) {
   pairs.j.swap(nj);
   pairs.hist.swap(nh);
   pairs.active.swap(na);
+  pairs.type.resize(np);
+  for (std::size_t k = 0; k < np; ++k)
+    pairs.type[k] = static_cast<std::uint8_t>(pair_type(ps.mat[pairs.i[k]], ps.mat[pairs.j[k]]));
 }
 
 double max_displacement(const ParticleStore& ps) {

@@ -5,6 +5,7 @@
 // placement radius, repeatably for a seed. Generation only: nothing is simulated.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <set>
@@ -111,8 +112,17 @@ TEST(GenerationTable1, PlacementAtFullSize) {
     const double rp = spec.placement_factor * p.radius;
     for (int a = 0; a < 3; ++a)
       if (p.x[a] - rp < spec.box.lo[a] || p.x[a] + rp > spec.box.hi[a]) ++outside;
-    EXPECT_EQ(p.radius, sizes.particles[k].radius);
   }
+  // generate_sample renumbers the placed particles along a Morton curve (id order = spatial
+  // order), so the radii are the drawn ones as a multiset, not in draw order
+  std::vector<double> placed_r, drawn_r;
+  for (std::size_t k = 0; k < s.particles.size(); ++k) {
+    placed_r.push_back(s.particles[k].radius);
+    drawn_r.push_back(sizes.particles[k].radius);
+  }
+  std::sort(placed_r.begin(), placed_r.end());
+  std::sort(drawn_r.begin(), drawn_r.end());
+  EXPECT_TRUE(placed_r == drawn_r) << "placed radii are not the drawn radii";
   EXPECT_EQ(ids.size(), s.particles.size());
   EXPECT_EQ(*ids.begin(), 0);
   EXPECT_EQ(*ids.rbegin(), static_cast<ParticleId>(s.particles.size()) - 1);

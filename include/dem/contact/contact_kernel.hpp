@@ -22,6 +22,12 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
 /// effect may give the x walls their own friction).
 using WallParams = std::array<ContactParams, kNumWalls>;
 
+/// Whether the AVX2 pair kernel is used (CPU support, not disabled by the environment variable
+/// DEM_NO_SIMD or set_simd(false)). It gives the same bits as the scalar kernel.
+bool simd_enabled();
+/// Switch the AVX2 kernel off/on (tests compare the two paths).
+void set_simd(bool on);
+
 /// Wall parameters from the config: Table 2's wall column for all six, and the platen-friction
 /// effect (effects.platen.mu) on the x walls.
 WallParams wall_params_from_config(const Config& cfg);

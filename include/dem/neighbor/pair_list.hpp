@@ -27,6 +27,7 @@ struct PairList {
   std::vector<std::int32_t> i, j;
   std::vector<ContactHistory> hist;
   std::vector<std::uint8_t> active;  ///< contact active (history valid)
+  std::vector<std::uint8_t> type;    ///< ContactType of the pair (filled by sort_pairs_by_id)
   // results of the last contact-kernel call (valid where active)
   std::vector<Vec3> F;    ///< force on j [N]
   std::vector<double> Fn; ///< elastic normal force [N]
@@ -57,7 +58,8 @@ void build_pair_list(const ParticleStore& ps, double skin, PairList& out, Neighb
 /// Brute-force O(N^2) reference with the same rule (tests).
 void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out);
 
-/// Reorder the pairs by (id[i], id[j]) (counting sort on the id rank of i, then by j).
+/// Reorder the pairs by (id[i], id[j]) (counting sort on the id rank of i, then by j), and fill
+/// their contact types.
 void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs);
 
 /// Particle-wall candidates: owned particles within R + skin of a wall at the rebuild, ordered by

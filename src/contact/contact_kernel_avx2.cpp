@@ -1,0 +1,239 @@
+// AVX2 version of the pair kernel for the paper's law (no optional parts): four pairs at a time.
+//
+// Every lane performs exactly the operations of the scalar kernel (pair_loop<false> in
+// contact_kernel.cpp and contact_law<false>) in the same order, without FMA contraction, so the
+// results are bit-identical to the scalar path (tests/unit/test_kernel_simd.cpp checks it); the
+// forces are then added to the particles lane by lane in list order, so the per-particle
+// summation order — and hence rank-count invariance — is unchanged.
+#include <immintrin.h>
+
+// GCC 12 warns about the unused source operand inside its own gather intrinsics.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+
+#include "dem/contact/contact_kernel.hpp"
+#include "dem/particles/particle_store.hpp"
+
+namespace dem::detail {
+
+#define DEM_AVX2 __attribute__((target("avx2")))
+
+namespace {
+
+DEM_AVX2 inline __m256d gather3(const double* base, __m128i idx3, int comp) {
+  // base[3*idx + comp]
+  return _mm256_i32gather_pd(base + comp, idx3, 8);
+}
+
+/// a2 = ax^2 + ay^2 + az^2 evaluated as ((ax*ax + ay*ay) + az*az), like the scalar code.
+DEM_AVX2 inline __m256d norm2(__m256d x, __m256d y, __m256d z) {
+  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z));
+}
+DEM_AVX2 inline __m256d dot(__m256d ax, __m256d ay, __m256d az, __m256d bx, __m256d by, __m256d bz) {
+  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ax, bx), _mm256_mul_pd(ay, by)), _mm256_mul_pd(az, bz));
+}
+
+/// rotate_onto_plane_s, lane-wise.
+DEM_AVX2 inline void rotate(__m256d& ax, __m256d& ay, __m256d& az, __m256d nx, __m256d ny, __m256d nz) {
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d a2 = norm2(ax, ay, az);
+  const __m256d an = dot(ax, ay, az, nx, ny, nz);
+  const __m256d px = _mm256_sub_pd(ax, _mm256_mul_pd(an, nx));
+  const __m256d py = _mm256_sub_pd(ay, _mm256_mul_pd(an, ny));
+  const __m256d pz = _mm256_sub_pd(az, _mm256_mul_pd(an, nz));
+  const __m256d p2 = norm2(px, py, pz);
+  const __m256d pos = _mm256_cmp_pd(p2, zero, _CMP_GT_OQ);
+  const __m256d safe_p2 = _mm256_blendv_pd(_mm256_set1_pd(1.0), p2, pos);
+  const __m256d s = _mm256_sqrt_pd(_mm256_div_pd(a2, safe_p2));
+  __m256d rx = _mm256_blendv_pd(zero, _mm256_mul_pd(px, s), pos);
+  __m256d ry = _mm256_blendv_pd(zero, _mm256_mul_pd(py, s), pos);
+  __m256d rz = _mm256_blendv_pd(zero, _mm256_mul_pd(pz, s), pos);
+  const __m256d is0 = _mm256_cmp_pd(a2, zero, _CMP_EQ_OQ);  // a2 == 0: untouched
+  ax = _mm256_blendv_pd(rx, ax, is0);
+  ay = _mm256_blendv_pd(ry, ay, is0);
+  az = _mm256_blendv_pd(rz, az, is0);
+}
+
+/// cap_s, lane-wise.
+DEM_AVX2 inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d limit) {
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d a2 = norm2(ax, ay, az);
+  const __m256d over = _mm256_cmp_pd(a2, _mm256_mul_pd(limit, limit), _CMP_GT_OQ);
+  if (_mm256_movemask_pd(over) == 0) return;
+  const __m256d lpos = _mm256_cmp_pd(limit, zero, _CMP_GT_OQ);
+  const __m256d safe_a2 = _mm256_blendv_pd(_mm256_set1_pd(1.0), a2, over);
+  const __m256d s = _mm256_blendv_pd(zero, _mm256_div_pd(limit, _mm256_sqrt_pd(safe_a2)), lpos);
+  ax = _mm256_blendv_pd(ax, _mm256_mul_pd(ax, s), over);
+  ay = _mm256_blendv_pd(ay, _mm256_mul_pd(ay, s), over);
+  az = _mm256_blendv_pd(az, _mm256_mul_pd(az, s), over);
+}
+
+}  // namespace
+
+bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
+
+/// Pairs [0, n4) in blocks of four; returns the number of pairs done (a multiple of 4). Throws
+/// nothing: a lane with coincident centres makes it stop before that block (the scalar loop
+/// then raises the error).
+DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+  if (pairs.type.size() != pairs.size()) return 0;
+  const std::size_t np = pairs.size();
+  const double* __restrict X = ps.x.data()->data();
+  const double* __restrict V = ps.v.data()->data();
+  const double* __restrict W = ps.w.data()->data();
+  const double* __restrict R = ps.radius.data();
+  double* __restrict Fp = ps.f.data()->data();
+  double* __restrict Tp = ps.t.data()->data();
+  const std::int32_t* __restrict pi = pairs.i.data();
+  const std::int32_t* __restrict pj = pairs.j.data();
+  const std::uint8_t* __restrict ptype = pairs.type.data();
+  double* __restrict H = pairs.hist.data()->Fs.data();  // 6 doubles per pair: Fs, Mr
+  std::uint8_t* __restrict active = pairs.active.data();
+  double* __restrict pF = pairs.F.data()->data();
+  double* __restrict pFn = pairs.Fn.data();
+  static_assert(sizeof(ContactHistory) == 6 * sizeof(double));
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  alignas(32) double E[kNumContactTypes], kap[kNumContactTypes], mu[kNumContactTypes], mur[kNumContactTypes];
+  for (int c = 0; c < kNumContactTypes; ++c) {
+    E[c] = table.type[c].E_star;
+    kap[c] = table.type[c].kappa;
+    mu[c] = table.type[c].mu;
+    mur[c] = table.type[c].mu_r;
+  }
+  const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
+  const __m256d pi_v = _mm256_set1_pd(std::numbers::pi), dt_v = _mm256_set1_pd(dt);
+  const __m256d tiny = _mm256_set1_pd(1e-12);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  const __m128i hist_off = _mm_setr_epi32(0, 6, 12, 18);
+  const std::size_t n4 = np & ~static_cast<std::size_t>(3);
+  std::size_t k = 0;
+  for (; k < n4; k += 4) {
+    const __m128i ia = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pi + k));
+    const __m128i ib = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pj + k));
+    const __m128i ia3 = _mm_add_epi32(_mm_add_epi32(ia, ia), ia), ib3 = _mm_add_epi32(_mm_add_epi32(ib, ib), ib);
+    const __m256d dx = _mm256_sub_pd(gather3(X, ib3, 0), gather3(X, ia3, 0));
+    const __m256d dy = _mm256_sub_pd(gather3(X, ib3, 1), gather3(X, ia3, 1));
+    const __m256d dz = _mm256_sub_pd(gather3(X, ib3, 2), gather3(X, ia3, 2));
+    const __m256d Ra = _mm256_i32gather_pd(R, ia, 8), Rb = _mm256_i32gather_pd(R, ib, 8);
+    const __m256d rsum = _mm256_add_pd(Ra, Rb);
+    const __m256d dist2 = norm2(dx, dy, dz);
+    const __m256d touch = _mm256_cmp_pd(dist2, _mm256_mul_pd(rsum, rsum), _CMP_LT_OQ);
+    const int tmask = _mm256_movemask_pd(touch);
+    if (tmask != 0xF) {
+      for (int l = 0; l < 4; ++l)
+        if (!(tmask >> l & 1) && active[k + l]) {
+          active[k + l] = 0;
+          for (int c = 0; c < 6; ++c) H[6 * (k + l) + c] = 0.0;
+        }
+      if (tmask == 0) continue;
+    }
+    const __m256d dist = _mm256_sqrt_pd(dist2);
+    // coincident centres in a touching lane: leave this block to the scalar loop (it throws)
+    const __m256d bad = _mm256_andnot_pd(_mm256_cmp_pd(dist, _mm256_mul_pd(tiny, rsum), _CMP_GT_OQ), touch);
+    if (_mm256_movemask_pd(bad)) return k;
+    const __m256d sd = _mm256_blendv_pd(one, dist, touch);
+    const __m256d inv = _mm256_div_pd(one, sd);
+    const __m256d nx = _mm256_mul_pd(dx, inv), ny = _mm256_mul_pd(dy, inv), nz = _mm256_mul_pd(dz, inv);
+    const __m256d g = _mm256_sub_pd(rsum, dist);
+    const __m256d r_area = _mm256_min_pd(Ra, Rb);
+    const __m256d R_eff = _mm256_div_pd(_mm256_mul_pd(Ra, Rb), rsum);
+    // per-lane parameters of the contact type
+    const std::int32_t ty[4] = {ptype[k], ptype[k + 1], ptype[k + 2], ptype[k + 3]};
+    const __m128i it = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ty));
+    const __m256d E_v = _mm256_i32gather_pd(E, it, 8), kap_v = _mm256_i32gather_pd(kap, it, 8);
+    const __m256d mu_v = _mm256_i32gather_pd(mu, it, 8), mur_v = _mm256_i32gather_pd(mur, it, 8);
+    // branch vectors
+    const __m256d hg = _mm256_mul_pd(half, g);
+    const __m256d la = _mm256_sub_pd(Ra, hg);
+    const __m256d lb = _mm256_xor_pd(_mm256_sub_pd(Rb, hg), sign);  // exact negation, as the scalar -(x)
+    const __m256d cix = _mm256_mul_pd(la, nx), ciy = _mm256_mul_pd(la, ny), ciz = _mm256_mul_pd(la, nz);
+    const __m256d cjx = _mm256_mul_pd(lb, nx), cjy = _mm256_mul_pd(lb, ny), cjz = _mm256_mul_pd(lb, nz);
+    const __m256d wax = gather3(W, ia3, 0), way = gather3(W, ia3, 1), waz = gather3(W, ia3, 2);
+    const __m256d wbx = gather3(W, ib3, 0), wby = gather3(W, ib3, 1), wbz = gather3(W, ib3, 2);
+    // v_rel = (v_j + w_j x c_j) - (v_i + w_i x c_i)
+    const __m256d vx = _mm256_sub_pd(
+        _mm256_add_pd(gather3(V, ib3, 0), _mm256_sub_pd(_mm256_mul_pd(wby, cjz), _mm256_mul_pd(wbz, cjy))),
+        _mm256_add_pd(gather3(V, ia3, 0), _mm256_sub_pd(_mm256_mul_pd(way, ciz), _mm256_mul_pd(waz, ciy))));
+    const __m256d vy = _mm256_sub_pd(
+        _mm256_add_pd(gather3(V, ib3, 1), _mm256_sub_pd(_mm256_mul_pd(wbz, cjx), _mm256_mul_pd(wbx, cjz))),
+        _mm256_add_pd(gather3(V, ia3, 1), _mm256_sub_pd(_mm256_mul_pd(waz, cix), _mm256_mul_pd(wax, ciz))));
+    const __m256d vz = _mm256_sub_pd(
+        _mm256_add_pd(gather3(V, ib3, 2), _mm256_sub_pd(_mm256_mul_pd(wbx, cjy), _mm256_mul_pd(wby, cjx))),
+        _mm256_add_pd(gather3(V, ia3, 2), _mm256_sub_pd(_mm256_mul_pd(wax, ciy), _mm256_mul_pd(way, cix))));
+    const __m256d wrx = _mm256_sub_pd(wbx, wax), wry = _mm256_sub_pd(wby, way), wrz = _mm256_sub_pd(wbz, waz);
+    // ---- the law (contact_law<false>)
+    const __m256d kn = _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(E_v, pi_v), r_area), r_area), rsum);
+    const __m256d Fn = _mm256_mul_pd(kn, g);
+    const __m256d ks = _mm256_div_pd(kn, kap_v);
+    const __m256d Fn_slip = _mm256_max_pd(_mm256_add_pd(Fn, zero), zero);
+    const __m256d vn = dot(vx, vy, vz, nx, ny, nz);
+    const __m256d vtx = _mm256_sub_pd(vx, _mm256_mul_pd(vn, nx));
+    const __m256d vty = _mm256_sub_pd(vy, _mm256_mul_pd(vn, ny));
+    const __m256d vtz = _mm256_sub_pd(vz, _mm256_mul_pd(vn, nz));
+    const __m128i hidx = _mm_add_epi32(hist_off, _mm_set1_epi32(static_cast<int>(6 * k)));
+    __m256d fsx = _mm256_i32gather_pd(H + 0, hidx, 8);
+    __m256d fsy = _mm256_i32gather_pd(H + 1, hidx, 8);
+    __m256d fsz = _mm256_i32gather_pd(H + 2, hidx, 8);
+    __m256d mx = _mm256_i32gather_pd(H + 3, hidx, 8);
+    __m256d my = _mm256_i32gather_pd(H + 4, hidx, 8);
+    __m256d mz = _mm256_i32gather_pd(H + 5, hidx, 8);
+    rotate(fsx, fsy, fsz, nx, ny, nz);
+    const __m256d ksdt = _mm256_mul_pd(ks, dt_v);
+    fsx = _mm256_sub_pd(fsx, _mm256_mul_pd(ksdt, vtx));
+    fsy = _mm256_sub_pd(fsy, _mm256_mul_pd(ksdt, vty));
+    fsz = _mm256_sub_pd(fsz, _mm256_mul_pd(ksdt, vtz));
+    cap(fsx, fsy, fsz, _mm256_mul_pd(mu_v, Fn_slip));
+    // rolling
+    const __m256d roll = _mm256_cmp_pd(mur_v, zero, _CMP_GT_OQ);
+    {
+      const __m256d wn = dot(wrx, wry, wrz, nx, ny, nz);
+      rotate(mx, my, mz, nx, ny, nz);
+      const __m256d krdt = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(ks, R_eff), R_eff), dt_v);
+      mx = _mm256_sub_pd(mx, _mm256_mul_pd(krdt, _mm256_sub_pd(wrx, _mm256_mul_pd(wn, nx))));
+      my = _mm256_sub_pd(my, _mm256_mul_pd(krdt, _mm256_sub_pd(wry, _mm256_mul_pd(wn, ny))));
+      mz = _mm256_sub_pd(mz, _mm256_mul_pd(krdt, _mm256_sub_pd(wrz, _mm256_mul_pd(wn, nz))));
+      cap(mx, my, mz, _mm256_mul_pd(_mm256_mul_pd(mur_v, R_eff), Fn_slip));
+      mx = _mm256_blendv_pd(zero, mx, roll);
+      my = _mm256_blendv_pd(zero, my, roll);
+      mz = _mm256_blendv_pd(zero, mz, roll);
+    }
+    const __m256d Fx = _mm256_add_pd(_mm256_mul_pd(Fn, nx), fsx);
+    const __m256d Fy = _mm256_add_pd(_mm256_mul_pd(Fn, ny), fsy);
+    const __m256d Fz = _mm256_add_pd(_mm256_mul_pd(Fn, nz), fsz);
+    // torques: t_j += (c_j x F) + M ; t_i += (c_i x (-F)) - M
+    const __m256d nFx = _mm256_xor_pd(Fx, sign), nFy = _mm256_xor_pd(Fy, sign), nFz = _mm256_xor_pd(Fz, sign);
+    const __m256d tbx = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjy, Fz), _mm256_mul_pd(cjz, Fy)), mx);
+    const __m256d tby = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjz, Fx), _mm256_mul_pd(cjx, Fz)), my);
+    const __m256d tbz = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjx, Fy), _mm256_mul_pd(cjy, Fx)), mz);
+    const __m256d tax = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciy, nFz), _mm256_mul_pd(ciz, nFy)), mx);
+    const __m256d tay = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciz, nFx), _mm256_mul_pd(cix, nFz)), my);
+    const __m256d taz = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(cix, nFy), _mm256_mul_pd(ciy, nFx)), mz);
+    alignas(32) double s[22][4];
+    _mm256_store_pd(s[0], Fx); _mm256_store_pd(s[1], Fy); _mm256_store_pd(s[2], Fz);
+    _mm256_store_pd(s[3], tbx); _mm256_store_pd(s[4], tby); _mm256_store_pd(s[5], tbz);
+    _mm256_store_pd(s[6], tax); _mm256_store_pd(s[7], tay); _mm256_store_pd(s[8], taz);
+    _mm256_store_pd(s[9], fsx); _mm256_store_pd(s[10], fsy); _mm256_store_pd(s[11], fsz);
+    _mm256_store_pd(s[12], mx); _mm256_store_pd(s[13], my); _mm256_store_pd(s[14], mz);
+    _mm256_store_pd(s[15], Fn);
+    for (int l = 0; l < 4; ++l) {
+      if (!(tmask >> l & 1)) continue;
+      const std::size_t q = k + l;
+      active[q] = 1;
+      double* h = H + 6 * q;
+      h[0] = s[9][l]; h[1] = s[10][l]; h[2] = s[11][l]; h[3] = s[12][l]; h[4] = s[13][l]; h[5] = s[14][l];
+      pF[3 * q] = s[0][l]; pF[3 * q + 1] = s[1][l]; pF[3 * q + 2] = s[2][l];
+      pFn[q] = s[15][l];
+      const std::size_t a = static_cast<std::size_t>(pi[q]), b = static_cast<std::size_t>(pj[q]);
+      Fp[3 * b] += s[0][l]; Fp[3 * b + 1] += s[1][l]; Fp[3 * b + 2] += s[2][l];
+      Tp[3 * b] += s[3][l]; Tp[3 * b + 1] += s[4][l]; Tp[3 * b + 2] += s[5][l];
+      Fp[3 * a] -= s[0][l]; Fp[3 * a + 1] -= s[1][l]; Fp[3 * a + 2] -= s[2][l];
+      Tp[3 * a] += s[6][l]; Tp[3 * a + 1] += s[7][l]; Tp[3 * a + 2] += s[8][l];
+    }
+  }
+  return k;
+}
+
+}  // namespace dem::detail

@@ -1,0 +1,62 @@
+// The AVX2 pair kernel gives exactly the scalar kernel's bits (forces, torques, histories), on a
+// loaded sand-rubber packing with sliding and rolling contacts, over many steps.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "../test_util.hpp"
+#include "dem/contact/contact_kernel.hpp"
+#include "dem/particles/sample_generator.hpp"
+
+using namespace dem;
+
+TEST(KernelSimd, SameBitsAsScalar) {
+  if (!simd_enabled()) GTEST_SKIP() << "no AVX2 on this CPU (or DEM_NO_SIMD set): only the scalar kernel runs";
+  SampleSpec spec = SampleSpec::from_config(Config());
+  spec.box.hi = Vec3(16e-3, 10e-3, 10e-3);
+  spec.rubber_content = 0.2;
+  spec.porosity = 0.40;
+  spec.placement_factor = 0.9;
+  spec.seed = 3;
+  const Sample smp = generate_sample(spec);
+  std::vector<Simulation::InitialParticle> parts;
+  for (const auto& g : smp.particles) {
+    Simulation::InitialParticle p;
+    p.id = g.id;
+    p.mat = g.mat;
+    p.radius0 = g.radius;
+    p.mass = sphere_mass(g.mat == Material::Sand ? 2620.0 : 1330.0, g.radius);
+    p.inertia = sphere_inertia(p.mass, g.radius);
+    p.x = g.x;
+    p.v = p.w = Vec3::Zero();
+    parts.push_back(p);
+  }
+  auto run = [&](bool simd) {
+    set_simd(simd);
+    SimSettings s = test::settings(1.0, 1e-4, 0.7);
+    Simulation probe(Comm::self(), s);
+    probe.initialize(parts, Walls::from_box(spec.box));
+    s.dt = stable_time_step(Comm::self(), probe.particles(), s.table, 0.2);
+    Simulation sim(Comm::self(), s);
+    sim.initialize(parts, Walls::from_box(spec.box));
+    test::FixedWalls c;
+    long sliding = 0;
+    for (int k = 0; k < 400; ++k) sim.step(c);
+    const auto& ps = sim.particles();
+    std::vector<double> out;
+    for (std::size_t a = 0; a < ps.n_owned(); ++a)
+      for (const Vec3* v : {&ps.x[a], &ps.v[a], &ps.w[a], &ps.f[a], &ps.t[a]}) out.insert(out.end(), v->data(), v->data() + 3);
+    for (std::size_t k = 0; k < sim.pairs().size(); ++k) {
+      const auto& h = sim.pairs().hist[k];
+      out.insert(out.end(), h.Fs.data(), h.Fs.data() + 3);
+      out.insert(out.end(), h.Mr.data(), h.Mr.data() + 3);
+      sliding += sim.pairs().active[k];
+    }
+    set_simd(true);
+    EXPECT_GT(sliding, 500);
+    return out;
+  };
+  const auto a = run(true), b = run(false);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << "AVX2 and scalar kernels differ";
+}
