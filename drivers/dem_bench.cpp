@@ -2,6 +2,7 @@
 //
 //   mpirun -n N dem_bench --packing packing.data --walls walls.txt [--steps 2000] [--settle 2000]
 //          [--dt 1e-6] [--skin 1.5e-4] [--platen-speed 0.02] [--set contact.ss.mu=0.3 ...]
+//          [--rubber-min-diameter 3e-3]     (the 30 % rubber mixture packing: big = rubber)
 //
 // The workload of ../shared/peers: the x walls move inward at --platen-speed each, the lateral
 // walls stand still; Table 2 contact parameters (config defaults, --set to change) and PFC local
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
   double dt = 1e-6, skin = 1.5e-4, vplaten = 0.02, damping = -1;
   std::vector<std::string> sets;
   std::vector<int> rubber_types;
+  double rubber_min_d = 0;
   app.add_option("--packing", packing, "LAMMPS data file (atom style sphere)")->required();
   app.add_option("--walls", walls_file, "walls file: xlo xhi ylo yhi zlo zhi")->required();
   app.add_option("--steps", steps, "timed steps");
@@ -71,12 +73,19 @@ int main(int argc, char** argv) {
   app.add_option("--damping", damping, "local damping (default: config integration.local_damping)");
   app.add_option("--decomposition", method, "cartesian or metis");
   app.add_option("--rubber-types", rubber_types, "atom types that are rubber");
+  app.add_option("--rubber-min-diameter", rubber_min_d,
+                 "particles at least this large [m] are rubber (the mixture workload: one atom type)");
   app.add_option("--set", sets, "config override section.key=value");
   CLI11_PARSE(app, argc, argv);
   try {
     dem::Config cfg;
     for (const auto& s : sets) cfg.set_override(s);
     dem::Packing pk = dem::read_lammps_data(packing, rubber_types);
+    if (rubber_min_d > 0)
+      for (auto& p : pk.particles)
+        if (2.0 * p.radius0 >= rubber_min_d) p.mat = dem::Material::Rubber;
+    long n_rubber = 0;
+    for (const auto& p : pk.particles) n_rubber += (p.mat == dem::Material::Rubber);
     {
       // our ids follow a space-filling curve (as at generation); the file's order is random
       std::vector<dem::Vec3> pos;
@@ -127,7 +136,8 @@ int main(int argc, char** argv) {
     const long ghosts = world.sum(n_ghost);
     const long pairs_all = world.sum(n_pairs), active_all = world.sum(n_active);
     if (world.is_master()) {
-      std::printf("particles = %ld\nranks = %d\nsteps = %ld\nseconds = %.4f\n", N, world.size(), steps, secs);
+      std::printf("particles = %ld\nrubber_particles = %ld\nranks = %d\nsteps = %ld\nseconds = %.4f\n", N, n_rubber,
+                  world.size(), steps, secs);
       std::printf("particle_steps_per_s = %.4e\n", static_cast<double>(N) * steps / secs);
       std::printf("particle_steps_per_s_per_rank = %.4e\n", static_cast<double>(N) * steps / secs / world.size());
       std::printf("rebuilds = %ld\n", sim.rebuilds() - rebuilds0);

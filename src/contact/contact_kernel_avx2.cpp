@@ -23,9 +23,28 @@ namespace dem::detail {
 
 namespace {
 
-DEM_AVX2 inline __m256d gather3(const double* base, __m128i idx3, int comp) {
-  // base[3*idx + comp]
-  return _mm256_i32gather_pd(base + comp, idx3, 8);
+/// The Vec3 rows base[i0..3] of four particles as three lanes-vectors x, y, z, from 128-bit loads
+/// of (x, y) and (y, z) and in-lane unpacks (cheaper than three gathers; never reads past a row).
+DEM_AVX2 inline void load3(const double* base, const std::int32_t* idx, __m256d& x, __m256d& y, __m256d& z) {
+  const double* p0 = base + 3 * static_cast<std::ptrdiff_t>(idx[0]);
+  const double* p1 = base + 3 * static_cast<std::ptrdiff_t>(idx[1]);
+  const double* p2 = base + 3 * static_cast<std::ptrdiff_t>(idx[2]);
+  const double* p3 = base + 3 * static_cast<std::ptrdiff_t>(idx[3]);
+  const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p0)), _mm_loadu_pd(p2), 1);
+  const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p1)), _mm_loadu_pd(p3), 1);
+  x = _mm256_unpacklo_pd(lo, hi);
+  y = _mm256_unpackhi_pd(lo, hi);
+  const __m256d lo2 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p0 + 1)), _mm_loadu_pd(p2 + 1), 1);
+  const __m256d hi2 = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p1 + 1)), _mm_loadu_pd(p3 + 1), 1);
+  z = _mm256_unpackhi_pd(lo2, hi2);
+}
+
+/// Two consecutive doubles (at offset off) of four consecutive 6-double history rows as lanes.
+DEM_AVX2 inline void load_hist2(const double* h, int off, __m256d& a, __m256d& b) {
+  const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + off)), _mm_loadu_pd(h + 12 + off), 1);
+  const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + 6 + off)), _mm_loadu_pd(h + 18 + off), 1);
+  a = _mm256_unpacklo_pd(lo, hi);
+  b = _mm256_unpackhi_pd(lo, hi);
 }
 
 /// a2 = ax^2 + ay^2 + az^2 evaluated as ((ax*ax + ay*ay) + az*az), like the scalar code.
@@ -107,28 +126,26 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
   const __m256d pi_v = _mm256_set1_pd(std::numbers::pi), dt_v = _mm256_set1_pd(dt);
   const __m256d tiny = _mm256_set1_pd(1e-12);
   const __m256d sign = _mm256_set1_pd(-0.0);
-  const __m128i hist_off = _mm_setr_epi32(0, 6, 12, 18);
   const std::size_t n4 = np & ~static_cast<std::size_t>(3);
   std::size_t k = 0;
   for (; k < n4; k += 4) {
     const __m128i ia = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pi + k));
     const __m128i ib = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pj + k));
-    const __m128i ia3 = _mm_add_epi32(_mm_add_epi32(ia, ia), ia), ib3 = _mm_add_epi32(_mm_add_epi32(ib, ib), ib);
-    const __m256d dx = _mm256_sub_pd(gather3(X, ib3, 0), gather3(X, ia3, 0));
-    const __m256d dy = _mm256_sub_pd(gather3(X, ib3, 1), gather3(X, ia3, 1));
-    const __m256d dz = _mm256_sub_pd(gather3(X, ib3, 2), gather3(X, ia3, 2));
+    __m256d xax, xay, xaz, xbx, xby, xbz;
+    load3(X, pi + k, xax, xay, xaz);
+    load3(X, pj + k, xbx, xby, xbz);
+    const __m256d dx = _mm256_sub_pd(xbx, xax);
+    const __m256d dy = _mm256_sub_pd(xby, xay);
+    const __m256d dz = _mm256_sub_pd(xbz, xaz);
     const __m256d Ra = _mm256_i32gather_pd(R, ia, 8), Rb = _mm256_i32gather_pd(R, ib, 8);
     const __m256d rsum = _mm256_add_pd(Ra, Rb);
     const __m256d dist2 = norm2(dx, dy, dz);
     const __m256d touch = _mm256_cmp_pd(dist2, _mm256_mul_pd(rsum, rsum), _CMP_LT_OQ);
     const int tmask = _mm256_movemask_pd(touch);
-    if (tmask != 0xF) {
-      for (int l = 0; l < 4; ++l)
-        if (!(tmask >> l & 1) && active[k + l]) {
-          active[k + l] = 0;
-          for (int c = 0; c < 6; ++c) H[6 * (k + l) + c] = 0.0;
-        }
-      if (tmask == 0) continue;
+    if (tmask == 0) {  // no lane touches: all four inactive, histories cleared
+      for (int l = 0; l < 4; ++l) active[k + l] = 0;
+      for (int c = 0; c < 24; ++c) H[6 * k + c] = 0.0;
+      continue;
     }
     const __m256d dist = _mm256_sqrt_pd(dist2);
     // coincident centres in a touching lane: leave this block to the scalar loop (it throws)
@@ -151,18 +168,21 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
     const __m256d lb = _mm256_xor_pd(_mm256_sub_pd(Rb, hg), sign);  // exact negation, as the scalar -(x)
     const __m256d cix = _mm256_mul_pd(la, nx), ciy = _mm256_mul_pd(la, ny), ciz = _mm256_mul_pd(la, nz);
     const __m256d cjx = _mm256_mul_pd(lb, nx), cjy = _mm256_mul_pd(lb, ny), cjz = _mm256_mul_pd(lb, nz);
-    const __m256d wax = gather3(W, ia3, 0), way = gather3(W, ia3, 1), waz = gather3(W, ia3, 2);
-    const __m256d wbx = gather3(W, ib3, 0), wby = gather3(W, ib3, 1), wbz = gather3(W, ib3, 2);
+    __m256d wax, way, waz, wbx, wby, wbz, vax, vay, vaz, vbx, vby, vbz;
+    load3(W, pi + k, wax, way, waz);
+    load3(W, pj + k, wbx, wby, wbz);
+    load3(V, pi + k, vax, vay, vaz);
+    load3(V, pj + k, vbx, vby, vbz);
     // v_rel = (v_j + w_j x c_j) - (v_i + w_i x c_i)
     const __m256d vx = _mm256_sub_pd(
-        _mm256_add_pd(gather3(V, ib3, 0), _mm256_sub_pd(_mm256_mul_pd(wby, cjz), _mm256_mul_pd(wbz, cjy))),
-        _mm256_add_pd(gather3(V, ia3, 0), _mm256_sub_pd(_mm256_mul_pd(way, ciz), _mm256_mul_pd(waz, ciy))));
+        _mm256_add_pd(vbx, _mm256_sub_pd(_mm256_mul_pd(wby, cjz), _mm256_mul_pd(wbz, cjy))),
+        _mm256_add_pd(vax, _mm256_sub_pd(_mm256_mul_pd(way, ciz), _mm256_mul_pd(waz, ciy))));
     const __m256d vy = _mm256_sub_pd(
-        _mm256_add_pd(gather3(V, ib3, 1), _mm256_sub_pd(_mm256_mul_pd(wbz, cjx), _mm256_mul_pd(wbx, cjz))),
-        _mm256_add_pd(gather3(V, ia3, 1), _mm256_sub_pd(_mm256_mul_pd(waz, cix), _mm256_mul_pd(wax, ciz))));
+        _mm256_add_pd(vby, _mm256_sub_pd(_mm256_mul_pd(wbz, cjx), _mm256_mul_pd(wbx, cjz))),
+        _mm256_add_pd(vay, _mm256_sub_pd(_mm256_mul_pd(waz, cix), _mm256_mul_pd(wax, ciz))));
     const __m256d vz = _mm256_sub_pd(
-        _mm256_add_pd(gather3(V, ib3, 2), _mm256_sub_pd(_mm256_mul_pd(wbx, cjy), _mm256_mul_pd(wby, cjx))),
-        _mm256_add_pd(gather3(V, ia3, 2), _mm256_sub_pd(_mm256_mul_pd(wax, ciy), _mm256_mul_pd(way, cix))));
+        _mm256_add_pd(vbz, _mm256_sub_pd(_mm256_mul_pd(wbx, cjy), _mm256_mul_pd(wby, cjx))),
+        _mm256_add_pd(vaz, _mm256_sub_pd(_mm256_mul_pd(wax, ciy), _mm256_mul_pd(way, cix))));
     const __m256d wrx = _mm256_sub_pd(wbx, wax), wry = _mm256_sub_pd(wby, way), wrz = _mm256_sub_pd(wbz, waz);
     // ---- the law (contact_law<false>)
     const __m256d kn = _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(E_v, pi_v), r_area), r_area), rsum);
@@ -173,13 +193,10 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
     const __m256d vtx = _mm256_sub_pd(vx, _mm256_mul_pd(vn, nx));
     const __m256d vty = _mm256_sub_pd(vy, _mm256_mul_pd(vn, ny));
     const __m256d vtz = _mm256_sub_pd(vz, _mm256_mul_pd(vn, nz));
-    const __m128i hidx = _mm_add_epi32(hist_off, _mm_set1_epi32(static_cast<int>(6 * k)));
-    __m256d fsx = _mm256_i32gather_pd(H + 0, hidx, 8);
-    __m256d fsy = _mm256_i32gather_pd(H + 1, hidx, 8);
-    __m256d fsz = _mm256_i32gather_pd(H + 2, hidx, 8);
-    __m256d mx = _mm256_i32gather_pd(H + 3, hidx, 8);
-    __m256d my = _mm256_i32gather_pd(H + 4, hidx, 8);
-    __m256d mz = _mm256_i32gather_pd(H + 5, hidx, 8);
+    __m256d fsx, fsy, fsz, mx, my, mz;
+    load_hist2(H + 6 * k, 0, fsx, fsy);
+    load_hist2(H + 6 * k, 2, fsz, mx);
+    load_hist2(H + 6 * k, 4, my, mz);
     rotate(fsx, fsy, fsz, nx, ny, nz);
     const __m256d ksdt = _mm256_mul_pd(ks, dt_v);
     fsx = _mm256_sub_pd(fsx, _mm256_mul_pd(ksdt, vtx));
@@ -211,25 +228,43 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
     const __m256d tax = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciy, nFz), _mm256_mul_pd(ciz, nFy)), mx);
     const __m256d tay = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciz, nFx), _mm256_mul_pd(cix, nFz)), my);
     const __m256d taz = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(cix, nFy), _mm256_mul_pd(ciy, nFx)), mz);
+    // Lanes that do not touch: the history is cleared and inactive (as in the scalar loop), and
+    // -0.0 is added to their particles, which leaves every value bit for bit as it was
+    // (x + -0.0 == x, also for x = +-0.0); the particle update is then branch-free (the touching
+    // pattern is random, and a mispredicted branch per lane cost more than the adds). f_a -= F
+    // is done as f_a += (-F), the same IEEE operation.
+    const __m256d mz0 = sign;  // -0.0
     alignas(32) double s[22][4];
-    _mm256_store_pd(s[0], Fx); _mm256_store_pd(s[1], Fy); _mm256_store_pd(s[2], Fz);
-    _mm256_store_pd(s[3], tbx); _mm256_store_pd(s[4], tby); _mm256_store_pd(s[5], tbz);
-    _mm256_store_pd(s[6], tax); _mm256_store_pd(s[7], tay); _mm256_store_pd(s[8], taz);
-    _mm256_store_pd(s[9], fsx); _mm256_store_pd(s[10], fsy); _mm256_store_pd(s[11], fsz);
-    _mm256_store_pd(s[12], mx); _mm256_store_pd(s[13], my); _mm256_store_pd(s[14], mz);
-    _mm256_store_pd(s[15], Fn);
+    _mm256_store_pd(s[0], _mm256_blendv_pd(mz0, Fx, touch));
+    _mm256_store_pd(s[1], _mm256_blendv_pd(mz0, Fy, touch));
+    _mm256_store_pd(s[2], _mm256_blendv_pd(mz0, Fz, touch));
+    _mm256_store_pd(s[3], _mm256_blendv_pd(mz0, tbx, touch));
+    _mm256_store_pd(s[4], _mm256_blendv_pd(mz0, tby, touch));
+    _mm256_store_pd(s[5], _mm256_blendv_pd(mz0, tbz, touch));
+    _mm256_store_pd(s[6], _mm256_blendv_pd(mz0, tax, touch));
+    _mm256_store_pd(s[7], _mm256_blendv_pd(mz0, tay, touch));
+    _mm256_store_pd(s[8], _mm256_blendv_pd(mz0, taz, touch));
+    _mm256_store_pd(s[9], _mm256_blendv_pd(zero, fsx, touch));
+    _mm256_store_pd(s[10], _mm256_blendv_pd(zero, fsy, touch));
+    _mm256_store_pd(s[11], _mm256_blendv_pd(zero, fsz, touch));
+    _mm256_store_pd(s[12], _mm256_blendv_pd(zero, mx, touch));
+    _mm256_store_pd(s[13], _mm256_blendv_pd(zero, my, touch));
+    _mm256_store_pd(s[14], _mm256_blendv_pd(zero, mz, touch));
+    _mm256_store_pd(s[15], _mm256_blendv_pd(zero, Fn, touch));
+    _mm256_store_pd(s[16], _mm256_blendv_pd(mz0, nFx, touch));
+    _mm256_store_pd(s[17], _mm256_blendv_pd(mz0, nFy, touch));
+    _mm256_store_pd(s[18], _mm256_blendv_pd(mz0, nFz, touch));
     for (int l = 0; l < 4; ++l) {
-      if (!(tmask >> l & 1)) continue;
       const std::size_t q = k + l;
-      active[q] = 1;
+      active[q] = static_cast<std::uint8_t>(tmask >> l & 1);
       double* h = H + 6 * q;
       h[0] = s[9][l]; h[1] = s[10][l]; h[2] = s[11][l]; h[3] = s[12][l]; h[4] = s[13][l]; h[5] = s[14][l];
-      pF[3 * q] = s[0][l]; pF[3 * q + 1] = s[1][l]; pF[3 * q + 2] = s[2][l];
+      pF[3 * q] = s[0][l]; pF[3 * q + 1] = s[1][l]; pF[3 * q + 2] = s[2][l];  // read only where active
       pFn[q] = s[15][l];
       const std::size_t a = static_cast<std::size_t>(pi[q]), b = static_cast<std::size_t>(pj[q]);
       Fp[3 * b] += s[0][l]; Fp[3 * b + 1] += s[1][l]; Fp[3 * b + 2] += s[2][l];
       Tp[3 * b] += s[3][l]; Tp[3 * b + 1] += s[4][l]; Tp[3 * b + 2] += s[5][l];
-      Fp[3 * a] -= s[0][l]; Fp[3 * a + 1] -= s[1][l]; Fp[3 * a + 2] -= s[2][l];
+      Fp[3 * a] += s[16][l]; Fp[3 * a + 1] += s[17][l]; Fp[3 * a + 2] += s[18][l];
       Tp[3 * a] += s[6][l]; Tp[3 * a + 1] += s[7][l]; Tp[3 * a + 2] += s[8][l];
     }
   }

@@ -9,7 +9,9 @@ namespace dem {
 
 namespace {
 inline double damp(double f, double v, double alpha) {
-  const double s = v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0);
+  // sign(v) without branches: the signs of the velocity components are random, and a branch
+  // per component mispredicted half the time cost more than the rest of the integrator (perf)
+  const double s = static_cast<double>(static_cast<int>(v > 0.0) - static_cast<int>(v < 0.0));
   return f - alpha * std::fabs(f) * s;
 }
 }  // namespace

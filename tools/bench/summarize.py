@@ -1,0 +1,129 @@
+#!/usr/bin/env python3
+"""Summarise a tools/bench/bench.sh output folder: medians over the repeats of particle-steps/s
+per code and rank count, the ratios ours / peer measured in the same session, parallel efficiency
+1 -> 2 ranks, our time per stage, imbalance, ghosts, communication, memory.
+
+usage: summarize.py OUTDIR        writes OUTDIR/summary.md and OUTDIR/summary.csv, prints the md
+"""
+import csv
+import glob
+import os
+import re
+import statistics
+import sys
+
+STAGES = ["neighbor", "contacts", "walls", "integrate", "ghosts", "migration", "comm", "stats", "io", "other"]
+
+
+def parse(path):
+    txt = open(path).read()
+    name = os.path.basename(path)[:-4]
+    wl, code, np_, rep = re.match(r"(\w+?)_([\w-]+)_np(\d+)_r(\d+)$", name).groups()
+    r = {"workload": wl, "code": code, "np": int(np_), "rep": int(rep)}
+    m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", txt)
+    r["rss_kib"] = int(m.group(1)) if m else None
+    if code.startswith("ours"):
+        kv = dict(re.findall(r"^(\w+) = (\S+)$", txt, re.M))
+        if "seconds" not in kv:
+            return None
+        r["n"] = int(kv["particles"])
+        r["loop_s"] = float(kv["seconds"])
+        for k in ("imbalance_particles", "imbalance_cost", "ghosts_total", "forward_bytes_per_step",
+                  "messages_per_step", "rebuilds", "Z", "bytes_per_particle", "rss_max_rank_kib"):
+            r[k] = float(kv[k]) if k in kv else None
+        for s in STAGES:
+            r["t_" + s] = float(kv.get("time_" + s, "nan"))
+    else:
+        m = re.search(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", txt)
+        if not m:
+            return None
+        r["loop_s"] = float(m.group(1))
+        r["n"] = int(m.group(4))
+        m2 = re.search(r"^Comm\s*\|\s*[\d.]+\s*\|\s*([\d.]+)\s*\|", txt, re.M)
+        r["t_comm_avg"] = float(m2.group(1)) if m2 else None
+    r["steps"] = steps = int(re.search(r"(?:--steps|nsteps) (\d+)", txt).group(1))
+    r["ps"] = r["n"] * steps / r["loop_s"]
+    return r
+
+
+def med(xs):
+    xs = [x for x in xs if x is not None]
+    return statistics.median(xs) if xs else None
+
+
+def main():
+    out = sys.argv[1]
+    rows = [r for r in (parse(p) for p in sorted(glob.glob(os.path.join(out, "*_np*_r*.out")))) if r]
+    if not rows:
+        sys.exit("no benchmark outputs in " + out)
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["workload"], r["code"], r["np"]), []).append(r)
+    lines = []
+    mach = open(os.path.join(out, "machine.txt")).read().strip() if os.path.exists(os.path.join(out, "machine.txt")) else ""
+    lines += ["# Benchmark summary", "", "```", mach, "```", ""]
+    csv_rows = []
+    for wl in sorted({k[0] for k in groups}, key=lambda w: (w != "standard", w)):
+        keys = sorted([k for k in groups if k[0] == wl], key=lambda k: (k[2], k[1]))
+        n = groups[keys[0]][0]["n"]
+        lines += [f"## Workload `{wl}` ({n} particles)", "",
+                  "| code | ranks | runs | loop s (median) | particle-steps/s | per rank | spread | max RSS / process MiB | bytes/particle (job) |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        stat = {}
+        for k in keys:
+            g = groups[k]
+            ps = [r["ps"] for r in g]
+            loop = med([r["loop_s"] for r in g])
+            p = med(ps)
+            spread = (max(ps) - min(ps)) / p
+            rss = med([r["rss_kib"] for r in g])
+            bpp = rss * 1024 * k[2] / n if rss else None
+            stat[k] = p
+            lines.append(f"| {k[1]} | {k[2]} | {len(g)} | {loop:.2f} | {p:.3e} | {p / k[2]:.3e} | {100 * spread:.1f} % | "
+                         f"{rss / 1024:.0f} | {bpp:.0f} |" if rss else f"| {k[1]} | {k[2]} | {len(g)} | {loop:.2f} | {p:.3e} | | | | |")
+            csv_rows.append({"workload": wl, "code": k[1], "ranks": k[2], "runs": len(g), "loop_s": loop,
+                             "particle_steps_per_s": p, "spread": spread, "rss_mib": rss / 1024 if rss else "",
+                             "bytes_per_particle": bpp or ""})
+        lines.append("")
+        # ratios
+        lines += ["Ratios (medians, same session):", ""]
+        for np_ in sorted({k[2] for k in keys}):
+            ours = stat.get((wl, "ours", np_))
+            peers = {k[1]: v for k, v in stat.items() if k[0] == wl and k[2] == np_ and not k[1].startswith("ours")}
+            if ours and peers:
+                best = max(peers, key=peers.get)
+                parts = ", ".join(f"ours / {c} = {ours / v:.2f}" for c, v in sorted(peers.items()))
+                lines.append(f"- {np_} rank(s): {parts}; against the faster peer ({best}): **{ours / peers[best]:.2f}x**")
+        codes = sorted({k[1] for k in keys})
+        for c in codes:
+            p1, p2 = stat.get((wl, c, 1)), stat.get((wl, c, 2))
+            if p1 and p2:
+                lines.append(f"- parallel efficiency 1 -> 2 ranks, {c}: {100 * p2 / (2 * p1):.1f} % (speed-up {p2 / p1:.2f})")
+        lines.append("")
+        # our stages
+        ours_keys = [k for k in keys if k[1].startswith("ours")]
+        if ours_keys:
+            lines += ["Our time per stage (median over repeats of the slowest rank's seconds in the timed steps):", "",
+                      "| run | " + " | ".join(STAGES) + " | imbalance (particles / cost) | ghosts | bytes/step | msgs/step | rebuilds |",
+                      "|---|" + "---|" * (len(STAGES) + 5)]
+            for k in ours_keys:
+                g = groups[k]
+                st = [med([r["t_" + s] for r in g]) for s in STAGES]
+                tot = med([r["loop_s"] for r in g])
+                cells = " | ".join(f"{t:.2f} ({100 * t / tot:.0f} %)" for t in st)
+                ib = f"{med([r['imbalance_particles'] for r in g]):.3f} / {med([r['imbalance_cost'] for r in g]):.3f}"
+                lines.append(f"| {k[1]} np{k[2]} | {cells} | {ib} | {med([r['ghosts_total'] for r in g]):.0f} | "
+                             f"{med([r['forward_bytes_per_step'] for r in g]):.0f} | {med([r['messages_per_step'] for r in g]):.0f} | "
+                             f"{med([r['rebuilds'] for r in g]):.0f} |")
+            lines.append("")
+    md = "\n".join(lines) + "\n"
+    open(os.path.join(out, "summary.md"), "w").write(md)
+    with open(os.path.join(out, "summary.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(csv_rows[0].keys()))
+        w.writeheader()
+        w.writerows(csv_rows)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
