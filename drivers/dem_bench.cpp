@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
   dem::MpiEnv env(argc, argv);
   const dem::Comm world = dem::Comm::world();
   CLI::App app{"DEM throughput benchmark on a packing shared with the peer codes"};
-  std::string packing, walls_file, method = "cartesian";
+  std::string packing, walls_file, method;  // empty: the config default (decomposition.method)
   long steps = 2000, settle = 2000;
   double dt = 1e-6, skin = 1.5e-4, vplaten = 0.02, damping = -1;
   std::vector<std::string> sets;
@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
     s.local_damping = damping >= 0 ? damping : cfg.get_real("integration.local_damping");
     s.table = dem::ContactTable::from_config(cfg);
     s.wall_params.fill(s.table[dem::ContactType::Wall]);
-    s.decomposition = method;
+    s.decomposition = method.empty() ? cfg.get_string("decomposition.method") : method;
     dem::Simulation sim(world, s);
     sim.initialize(pk.particles, walls);
     Platens settle_ctrl(0.0), ctrl(vplaten);

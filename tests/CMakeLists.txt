@@ -10,13 +10,13 @@ target_link_libraries(dem_unit_tests PRIVATE dem_test_util)
 target_compile_definitions(dem_unit_tests PRIVATE DEM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(dem_unit_tests PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
 
-# mpi/: the same binary at np = 1, 2, 3.
+# mpi/: the same binary at np = 1, 2, 3, 4 (4 oversubscribed on 2 cores).
 file(GLOB DEM_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
 if(DEM_MPI_TESTS)
   add_executable(dem_mpi_tests ${DEM_MPI_TESTS} test_main.cpp)
   target_link_libraries(dem_mpi_tests PRIVATE dem_test_util)
   target_compile_definitions(dem_mpi_tests PRIVATE DEM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  foreach(np 1 2 3)
+  foreach(np 1 2 3 4)
     add_test(NAME mpi_np${np} COMMAND ${DEM_MPIEXEC} -n ${np} $<TARGET_FILE:dem_mpi_tests>)
     set_tests_properties(mpi_np${np} PROPERTIES LABELS "mpi" PROCESSORS ${np}
       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")

@@ -198,7 +198,10 @@ std::vector<ConfigKey> build_schema() {
   s.back().check = check_increasing;
 
   // ---- decomposition (issue 3)
-  s.push_back(str("decomposition.method", "cartesian", {"cartesian", "metis"},
+  // METIS by default: measured (tools/bench/decomp.sh, README "Performance") it keeps the rank
+  // cost within 3-7 % of the mean at 2-16 ranks where bisection of the coarse cell grid reaches
+  // 1.10-1.48 (worst with rubber), at 10-40 % more ghosts
+  s.push_back(str("decomposition.method", "metis", {"cartesian", "metis"},
                   "how the cell grid is split into subdomains: recursive coordinate bisection or METIS k-way"));
   s.push_back(real("decomposition.imbalance_threshold", 1.10, 1.0, 100,
                    "repartition when max/mean rank cost (particles + contacts) exceeds this", true));

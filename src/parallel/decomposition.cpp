@@ -101,9 +101,15 @@ std::vector<int> MetisDecomposition::partition(const CellGrid& grid, const std::
     throw InputError("decomposition: " + std::to_string(nparts) + " ranks for only " + std::to_string(n) +
                      " cells; use fewer ranks or a larger sample");
   std::vector<idx_t> xadj(n + 1, 0), adj, adjw, vw(n);
-  double wmax = 0;
-  for (double w : weights) wmax = std::max(wmax, w);
-  const double scale = wmax > 0 ? 1e6 / wmax : 1.0;  // METIS weights are integers
+  double wmax = 0, wsum = 0;
+  for (double w : weights) {
+    wmax = std::max(wmax, w);
+    wsum += w;
+  }
+  // METIS weights are integers (idx_t: 32 bits in Debian's build) and METIS sums them: resolve the
+  // largest cell to 1e6 but keep the total below 5e8 (a 14k-cell grid at 1e6 per cell overflowed
+  // and METIS returned partitions 2-12x out of balance)
+  const double scale = wmax > 0 ? std::min(1e6 / wmax, 5e8 / wsum) : 1.0;
   for (int c = 0; c < n; ++c) vw[c] = 1 + static_cast<idx_t>(std::llround(weights[c] * scale));
   for (int c = 0; c < n; ++c) {
     const auto k = grid.coord_of(c);

@@ -44,7 +44,15 @@ void Simulation::initialize(const std::vector<InitialParticle>& all, const Walls
   r_max_ = 0;
   for (const auto& p : all) r_max_ = std::max(r_max_, p.radius0);
   const double reach = 2.0 * r_max_ + s_.skin;
-  domain_.partition(grid_region(walls_.box(), reach), reach, {});
+  {
+    // first partition weighted by the particles per cell (every rank holds the full list): the
+    // measured cost (particles + pairs) replaces it at the first load-balance check
+    const Box region = grid_region(walls_.box(), reach);
+    const CellGrid grid = CellGrid::covering(region, reach);
+    std::vector<double> w(static_cast<std::size_t>(grid.ncells()), 0.0);
+    for (const auto& p : all) w[static_cast<std::size_t>(grid.cell_of(p.x))] += 1.0;
+    domain_.partition(region, reach, w);
+  }
   ps_.clear();
   pairs_.clear();
   wall_list_.clear();

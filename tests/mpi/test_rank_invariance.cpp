@@ -240,9 +240,15 @@ TEST(RankInvariance, ContactCrossingRankBoundaryKeepsItsHistory) {
   std::vector<Simulation::InitialParticle> parts = {
       make(3, R1, Vec3(9.2e-3, 0, 0), Vec3(2.0, 0, 0), Vec3(0, 50, 0)),
       make(8, R2, Vec3(9.2e-3, 0, R1 + R2 - 4e-6), Vec3(2.0, 0, 0), Vec3(0, -80, 0))};
-  // filler particles far away so that every rank has something
-  for (int k = 0; k < 6; ++k) parts.push_back(make(100 + k, 0.5e-3, Vec3(1e-3 + 3.2e-3 * k, 2.2e-3, 0.8e-3), Vec3::Zero(), Vec3::Zero()));
+  // filler particles away from the pair so that every rank has something: 3 on the left, 5 on the
+  // right, so that the first partition (weighted by particles per cell) puts the cut just ahead
+  // of particle 3 (x = 9.2 mm, moving +x) at np = 2
+  for (int k = 0; k < 8; ++k) {
+    const double x = k < 3 ? 1e-3 + 3.2e-3 * k : 12.6e-3 + 1.6e-3 * (k - 3);
+    parts.push_back(make(100 + k, 0.5e-3, Vec3(x, 2.2e-3, 0.8e-3), Vec3::Zero(), Vec3::Zero()));
+  }
   SimSettings s = test::settings(1e-8, 1e-4, 0.0);
+  s.decomposition = "cartesian";  // the cut across x in the middle of the box at np = 2
   s.table[ContactType::SandSand].mu = 0.3;
   const double dt = 0.2 * std::sqrt(sphere_mass(2620, 0.5e-3) / linear_kn(1e8, 0.5e-3, 0.5e-3));
   s.dt = dt;
@@ -285,7 +291,10 @@ TEST(RankInvariance, ContactCrossingRankBoundaryKeepsItsHistory) {
     ASSERT_EQ(par.first.size(), ref.first.size());
     int crossings = 0;
     for (std::size_t k = 1; k < par.second.size(); ++k) crossings += par.second[k] != par.second[k - 1];
-    if (world.size() > 1) EXPECT_GE(crossings, 1) << "particle 3 must change owner";
+    // the layout puts a cut in particle 3's path at np = 2; at other rank counts the cuts fall
+    // where they fall (the history comparison below holds either way)
+    std::printf("[ info ] np %d: particle 3 changed owner %d times\n", world.size(), crossings);
+    if (world.size() == 2) EXPECT_GE(crossings, 1) << "particle 3 must change owner";
     double fs_max = 0, mr_max = 0;
     for (std::size_t k = 0; k < ref.first.size(); ++k) {
       for (int c = 0; c < 6; ++c) ASSERT_EQ(par.first[k][c], ref.first[k][c]) << "step " << k << " component " << c;

@@ -5,7 +5,7 @@
 # and prints particle-steps/s, our time per stage, imbalance, ghosts, memory and the ratios.
 #
 #   tools/bench/bench.sh [--workload standard|mix|both] [--repeats 3] [--steps 2000]
-#                        [--ranks "1 2"] [--peers "liggghts lammps"] [--out DIR] [--no-metis]
+#                        [--ranks "1 2"] [--peers "liggghts lammps"] [--out DIR] [--no-cartesian]
 #
 #   standard: 40,000 dense spheres in the 80 x 39.1 x 39.1 mm box, six walls (tools/bench/peers,
 #             PEERS_README.md), the x walls moving in at 0.02 m/s, dt 1e-6 s, skin 0.15 mm.
@@ -15,7 +15,7 @@
 # Raw outputs go to DIR (default build-release/bench/<date>); summary.md / summary.csv there.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" METIS=1
+WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" CART=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --workload) WORKLOAD="$2"; shift 2 ;;
@@ -24,7 +24,7 @@ while [ $# -gt 0 ]; do
     --ranks) RANKS="$2"; shift 2 ;;
     --peers) PEERS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
-    --no-metis) METIS=0; shift ;;
+    --no-cartesian) CART=0; shift ;;
     -h|--help) sed -n 2,16p "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -61,10 +61,10 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   f="$OUT/${wl}_${code}_np${np}_r${rep}.out"
   [ "$np" -gt 1 ] && launch="$MPI -np $np"
   case "$code" in
-    ours|ours-metis)
+    ours|ours-cartesian)  # ours: the default decomposition (METIS); ours-cartesian: bisection
       local extra=""
       [ "$wl" = mix ] && extra="--rubber-min-diameter 3.0e-3"
-      [ "$code" = ours-metis ] && extra="$extra --decomposition metis"
+      [ "$code" = ours-cartesian ] && extra="$extra --decomposition cartesian"
       cmd="$launch $BENCH --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra" ;;
     liggghts) cmd="$launch liggghts -in $PEERDIR/liggghts/bench.lgt -var run $run -var dir $PEERDIR/liggghts -var nsteps $STEPS -log none" ;;
     lammps) cmd="$launch lmp -in $PEERDIR/lammps/bench.lmp -var run $run -var dir $PEERDIR/lammps -var nsteps $STEPS -log none" ;;
@@ -84,7 +84,7 @@ for wl in $WLS; do
   for rep in $(seq 1 "$REPEATS"); do
     for np in $RANKS; do
       codes="ours $PEERS"
-      [ "$METIS" = 1 ] && [ "$np" -gt 1 ] && codes="ours ours-metis $PEERS"
+      [ "$CART" = 1 ] && [ "$np" -gt 1 ] && codes="ours ours-cartesian $PEERS"
       for code in $codes; do run_one "$wl" "$code" "$np" "$rep" "$run"; done
     done
   done
