@@ -6,6 +6,8 @@
 #
 #   tools/bench/bench.sh [--workload standard|mix|both] [--repeats 3] [--steps 2000]
 #                        [--ranks "1 2"] [--peers "liggghts lammps"] [--out DIR] [--no-cartesian]
+#                        [--baseline NAME=PATH ...]   (an older dem_bench, timed at 1 rank as ours-NAME:
+#                                                      before/after ratios; standard workload only)
 #
 #   standard: 40,000 dense spheres in the 80 x 39.1 x 39.1 mm box, six walls (tools/bench/peers,
 #             PEERS_README.md), the x walls moving in at 0.02 m/s, dt 1e-6 s, skin 0.15 mm.
@@ -15,7 +17,7 @@
 # Raw outputs go to DIR (default build-release/bench/<date>); summary.md / summary.csv there.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" CART=1
+WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" CART=1 BASELINES=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --workload) WORKLOAD="$2"; shift 2 ;;
@@ -25,6 +27,7 @@ while [ $# -gt 0 ]; do
     --peers) PEERS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --no-cartesian) CART=0; shift ;;
+    --baseline) BASELINES="$BASELINES $2"; shift 2 ;;
     -h|--help) sed -n 2,16p "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -61,11 +64,14 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   f="$OUT/${wl}_${code}_np${np}_r${rep}.out"
   [ "$np" -gt 1 ] && launch="$MPI -np $np"
   case "$code" in
-    ours|ours-cartesian)  # ours: the default decomposition (METIS); ours-cartesian: bisection
-      local extra=""
+    ours|ours-cartesian|ours-base-*)  # ours: the default decomposition (METIS); ours-cartesian: bisection
+      local extra="" bin="$BENCH"
+      if [[ "$code" == ours-base-* ]]; then
+        for b in $BASELINES; do [ "ours-base-${b%%=*}" = "$code" ] && bin="${b#*=}"; done
+      fi
       [ "$wl" = mix ] && extra="--rubber-min-diameter 3.0e-3"
       [ "$code" = ours-cartesian ] && extra="$extra --decomposition cartesian"
-      cmd="$launch $BENCH --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra" ;;
+      cmd="$launch $bin --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra" ;;
     liggghts) cmd="$launch liggghts -in $PEERDIR/liggghts/bench.lgt -var run $run -var dir $PEERDIR/liggghts -var nsteps $STEPS -log none" ;;
     lammps) cmd="$launch lmp -in $PEERDIR/lammps/bench.lmp -var run $run -var dir $PEERDIR/lammps -var nsteps $STEPS -log none" ;;
   esac
@@ -84,6 +90,7 @@ for wl in $WLS; do
   for rep in $(seq 1 "$REPEATS"); do
     for np in $RANKS; do
       codes="ours $PEERS"
+      if [ "$np" = 1 ] && [ "$wl" = standard ]; then for b in $BASELINES; do codes="$codes ours-base-${b%%=*}"; done; fi
       [ "$CART" = 1 ] && [ "$np" -gt 1 ] && codes="ours ours-cartesian $PEERS"
       for code in $codes; do run_one "$wl" "$code" "$np" "$rep" "$run"; done
     done

@@ -94,6 +94,10 @@ def main():
                 best = max(peers, key=peers.get)
                 parts = ", ".join(f"ours / {c} = {ours / v:.2f}" for c, v in sorted(peers.items()))
                 lines.append(f"- {np_} rank(s): {parts}; against the faster peer ({best}): **{ours / peers[best]:.2f}x**")
+        ours1 = stat.get((wl, "ours", 1))
+        for k, v in sorted(stat.items()):
+            if k[0] == wl and k[1].startswith("ours-base-") and ours1:
+                lines.append(f"- before/after: ours / {k[1]} (1 rank) = {ours1 / v:.2f}")
         codes = sorted({k[1] for k in keys})
         for c in codes:
             p1, p2 = stat.get((wl, c, 1)), stat.get((wl, c, 2))
