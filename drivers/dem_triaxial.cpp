@@ -32,12 +32,27 @@ int main(int argc, char** argv) {
   app.add_option("--halt-after-steps", opt.halt_after_steps,
                  "checkpoint and stop (exit code 3) when the step count of the test (it carries over restarts) "
                  "reaches this");
+  std::string inject;
+  app.add_option("--inject-fault", inject,
+                 "test hook: KIND@STEP damages the state before that step (nan_velocity, kick, wall_through, "
+                 "nan_wall; docs/reliability.md)");
   app.add_flag("--print-config", print_config, "print every config key with its default and documentation, then exit");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = world.is_master() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
     return rc == 0 ? 0 : 2;
+  }
+  if (!inject.empty()) {
+    const auto at = inject.find('@');
+    try {
+      if (at == std::string::npos) throw std::invalid_argument("no @");
+      opt.inject_fault = inject.substr(0, at);
+      opt.inject_step = std::stol(inject.substr(at + 1));
+    } catch (const std::exception&) {
+      if (world.is_master()) std::fprintf(stderr, "error: --inject-fault '%s': expected KIND@STEP\n", inject.c_str());
+      return 2;
+    }
   }
   try {
     dem::Config cfg;
@@ -62,6 +77,11 @@ int main(int argc, char** argv) {
     dem::TriaxialTest test(world, cfg, opt);  // collective: its errors are raised on every rank
     try {
       return test.run();
+    } catch (const dem::FaultError& e) {
+      // diagnosed on every rank at once: report on rank 0 and end cleanly
+      if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+      std::fflush(stderr);
+      return dem::kExitFault;
     } catch (const std::exception& e) {
       // During the run an error can be raised on one rank only (rank 0 writes the output files):
       // the others would wait in their next collective forever, so end them all.

@@ -95,3 +95,37 @@ add_test(NAME regression_figures
 set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 add_subdirectory(peer)
+
+# fuzz/: libFuzzer targets (issue 9 item 4), built with clang as a separate project
+# (tests/fuzz/CMakeLists.txt) by the fixture fuzz_build, each run for a bounded number of inputs
+# (-runs, never wall time) on its committed seed corpus; new inputs go to the build folder only.
+# One line per target in tests/fuzz/targets.cmake (docs/reliability.md).
+find_program(DEM_CLANGXX NAMES clang++ clang++-14)
+if(DEM_CLANGXX)
+  set(DEM_FUZZ_BIN ${CMAKE_BINARY_DIR}/fuzz)
+  add_test(NAME fuzz_build
+    COMMAND sh -c "${CMAKE_COMMAND} -S ${CMAKE_CURRENT_SOURCE_DIR}/fuzz -B ${DEM_FUZZ_BIN} -DCMAKE_CXX_COMPILER=${DEM_CLANGXX} -DCMAKE_C_COMPILER=clang > /dev/null && ${CMAKE_COMMAND} --build ${DEM_FUZZ_BIN} -j 2")
+  set_tests_properties(fuzz_build PROPERTIES LABELS "fuzz" FIXTURES_SETUP dem_fuzz PROCESSORS 2)
+  function(dem_fuzz_target name)
+    cmake_parse_arguments(F "" "RUNS" "SOURCES;LIBS" ${ARGN})
+    add_test(NAME fuzz_${name}
+      COMMAND sh -c "rm -rf work_${name} && mkdir -p work_${name} && ${DEM_FUZZ_BIN}/fuzz_${name} -runs=${F_RUNS} -seed=1 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 work_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name}"
+      WORKING_DIRECTORY ${DEM_FUZZ_BIN})
+    set_tests_properties(fuzz_${name} PROPERTIES LABELS "fuzz" FIXTURES_REQUIRED dem_fuzz)
+  endfunction()
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/targets.cmake)
+else()
+  message(STATUS "clang++ not found: the fuzz tests (ctest -L fuzz) are not registered (tools/install_deps.sh installs clang)")
+endif()
+
+# issue 9: numerical fault detectors (each fault injected, np 1 and 2) and crash safety (kill -9
+# of one rank of a 2-rank run, restart, bit-identical to the uninterrupted run). docs/reliability.md.
+add_test(NAME triaxial_faults
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/faults.py --exe $<TARGET_FILE:dem_triaxial>
+    --mpiexec ${MPIEXEC_EXECUTABLE} --work ${CMAKE_CURRENT_BINARY_DIR}/faults_out)
+set_tests_properties(triaxial_faults PROPERTIES LABELS "faults" ENVIRONMENT "${DEM_REG_ENV}" PROCESSORS 2)
+add_test(NAME triaxial_crash_restart
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/crash_restart.py --exe $<TARGET_FILE:dem_triaxial>
+    --mpiexec ${MPIEXEC_EXECUTABLE} --config ${CMAKE_CURRENT_SOURCE_DIR}/regression/crash_tiny.toml
+    --work ${CMAKE_CURRENT_BINARY_DIR}/crash_out)
+set_tests_properties(triaxial_crash_restart PROPERTIES LABELS "crash" ENVIRONMENT "${DEM_REG_ENV}" PROCESSORS 2)

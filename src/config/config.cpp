@@ -2,7 +2,9 @@
 
 #include <toml.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -167,11 +169,61 @@ void flatten(const toml::value& t, const std::string& prefix, std::vector<std::p
   }
 }
 
+/// toml11 parses arrays and inline tables recursively: refuse nesting deeper than any key needs
+/// (a table is 2 deep) before it can exhaust the stack (found by tests/fuzz, fuzz_config_toml).
+constexpr int kMaxNesting = 16;
+void check_nesting(const std::string& text, const std::string& origin) {
+  int depth = 0;
+  std::size_t line = 1;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const char c = text[k];
+    if (c == '\n') {
+      ++line;
+    } else if (c == '#') {
+      while (k + 1 < text.size() && text[k + 1] != '\n') ++k;
+    } else if (c == '"' || c == '\'') {
+      const bool multi = text.compare(k, 3, std::string(3, c)) == 0;
+      const std::string close = multi ? std::string(3, c) : std::string(1, c);
+      for (k += close.size(); k < text.size(); ++k) {
+        if (text[k] == '\n') ++line;
+        if (c == '"' && text[k] == '\\') { ++k; continue; }
+        if (text.compare(k, close.size(), close) == 0) { k += close.size() - 1; break; }
+        if (!multi && text[k] == '\n') break;
+      }
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxNesting)
+        throw InputError(origin + ": line " + std::to_string(line) + ": arrays/tables nested deeper than " +
+                         std::to_string(kMaxNesting) + " levels; no key takes more than 2 (a table of rows)");
+    } else if (c == ']' || c == '}') {
+      depth = std::max(0, depth - 1);
+    }
+  }
+}
+
 bool is_section(const std::string& key) {
   const std::string p = key + ".";
   for (const auto& k : config_schema())
     if (k.key.rfind(p, 0) == 0) return true;
   return false;
+}
+
+/// A TOML basic string: quotes, backslashes and every control character escaped, so that any
+/// value read back gives the same bytes (toml11 3.7 writes some control characters raw).
+std::string toml_quote(const std::string& s) {
+  std::string o = "\"";
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += static_cast<char>(c);
+    } else if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04X", c);
+      o += b;
+    } else {
+      o += static_cast<char>(c);
+    }
+  }
+  return o + "\"";
 }
 
 }  // namespace
@@ -193,7 +245,7 @@ std::string to_toml_value(const ConfigValue& v) {
           if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
           o << s;
         } else if constexpr (std::is_same_v<T, std::string>) {
-          o << toml::value(x);
+          o << toml_quote(x);
         } else if constexpr (std::is_same_v<T, std::vector<double>>) {
           o << "[";
           for (size_t i = 0; i < x.size(); ++i) o << (i ? ", " : "") << to_toml_value(ConfigValue(x[i]));
@@ -216,6 +268,7 @@ Config::Config() {
 
 Config Config::from_string(const std::string& text, const std::string& origin) {
   Config c;
+  check_nesting(text, origin);
   toml::value root;
   try {
     std::istringstream in(text);
@@ -272,8 +325,9 @@ void Config::set_override(const std::string& a) {
   const ConfigKey* k = find_key(key);
   if (!k) throw InputError(origin + ": unknown key '" + key + "' (dem_triaxial --print-config lists every key)");
   if (k->kind == ValueKind::String && !val.empty() && val.front() != '"' && val.front() != '\'') {
-    val = toml::format(toml::value(val));
+    val = toml_quote(val);
   }
+  check_nesting(val, origin);
   toml::value root;
   try {
     std::istringstream in("v = " + val);
@@ -326,6 +380,11 @@ void Config::validate() const {
       throw InputError("'shear.snapshot_strains_pct' holds " + fmt_num(e) + " %, beyond 'shear.eps1_end_pct' = " +
                        fmt_num(get_real("shear.eps1_end_pct")) + " %");
   }
+  if (get_real("shear.output_interval_pct") >= get_real("shear.eps1_end_pct"))
+    throw InputError("'shear.output_interval_pct' = " + fmt_num(get_real("shear.output_interval_pct")) +
+                     " % is not below 'shear.eps1_end_pct' = " + fmt_num(get_real("shear.eps1_end_pct")) +
+                     " %: the shearing would record no state between its first and last; valid: "
+                     "0 < shear.output_interval_pct < shear.eps1_end_pct");
 }
 
 std::string Config::to_toml(bool with_docs) const {

@@ -245,6 +245,21 @@ std::vector<ConfigKey> build_schema() {
                    "contacts overlap by more than a radius, SPEC §2)"));
   s.push_back(real("faults.overlap_report_frac", 0.2, 0, 10,
                    "overlaps above this fraction of the smaller radius are counted per contact type (SPEC §2 check)", true));
+  s.push_back(integer("faults.check_every", 100, 0, 1e9,
+                      "run the numerical fault detectors (NaN/Inf, particles outside the walls, overlaps, kinetic-energy "
+                      "blow-up; docs/reliability.md) every this many steps, and before every rebuild, measurement and "
+                      "checkpoint (0 = only there)"));
+  s.push_back(real("faults.ke_growth", 100.0, 0, 1e12,
+                   "kinetic-energy blow-up: stop when the kinetic energy exceeds this factor x its running reference "
+                   "(the kinetic energy at the previous check, at least the floor of faults.ke_floor_speed); 0 = off"));
+  s.push_back(real("faults.ke_floor_speed", 1.0, 0, 1e6,
+                   "floor of the kinetic-energy reference: 1/2 M v^2 with M the total mass and v this speed [m/s]", true));
+  s.push_back(real("faults.servo_tol", 0.1, 0, 10,
+                   "servo fault: relative stress error of a servo-controlled axis during shearing that counts as "
+                   "'not at its target'", true));
+  s.push_back(integer("faults.servo_max_steps", 100000, 0, 1e12,
+                      "stop when a shearing servo axis stays beyond faults.servo_tol of its target for this many "
+                      "steps (0 = off; isotropic compression has its own budget, isotropic.max_steps)"));
   return s;
 }
 

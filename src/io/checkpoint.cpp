@@ -43,6 +43,32 @@ std::uint64_t record_hash(const std::int64_t* ids, const double* reals /* 6 */) 
   return hash_doubles(reals, 6, fnv1a(ids, 2 * sizeof(std::int64_t)));
 }
 
+std::uint64_t hash_string(const std::string& s, std::uint64_t h) {
+  const std::uint64_t n = s.size();
+  return fnv1a(s.data(), s.size(), fnv1a(&n, sizeof n, h));
+}
+
+/// Checksum of the metadata: everything but the records (issue 9: a flipped bit in a wall
+/// position or the clock is caught as well).
+long meta_hash(const CheckpointMeta& m, long flags) {
+  std::uint64_t h = fnv1a(&m.step, sizeof m.step);
+  const double r[4] = {m.time, m.dt, m.growth, 0.0};
+  h = hash_doubles(r, 4, h);
+  h = fnv1a(&flags, sizeof flags, h);
+  h = hash_doubles(m.wall_pos.data(), m.wall_pos.size(), h);
+  h = hash_doubles(m.wall_vel.data(), m.wall_vel.size(), h);
+  const std::uint64_t ns = m.stage_state.size();
+  h = hash_doubles(m.stage_state.data(), m.stage_state.size(), fnv1a(&ns, sizeof ns, h));
+  h = hash_string(m.stage, h);
+  h = hash_string(m.config_toml, h);
+  h = hash_string(m.code_version, h);
+  return static_cast<long>(h & 0x7fffffffffffffffull);
+}
+
+long flags_of(const StepFlags& f) {
+  return (f.measure ? 1 : 0) | (f.observe ? 2 : 0) | (f.stop ? 4 : 0) | (f.snapshot ? 8 : 0);
+}
+
 }  // namespace
 
 void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, const TimeSeries& series,
@@ -101,9 +127,9 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, cons
     w.attr("checksum_lo", cs_lo);
     w.attr("checksum_hi", cs_hi);
     w.attr("n_ranks_written", static_cast<long>(comm.size()));
-    const long flags = (meta.flags.measure ? 1 : 0) | (meta.flags.observe ? 2 : 0) | (meta.flags.stop ? 4 : 0) |
-                       (meta.flags.snapshot ? 8 : 0);
+    const long flags = flags_of(meta.flags);
     w.attr("flags", flags);
+    w.attr("checksum_meta", meta_hash(meta, flags));
     std::vector<double> walls;
     if (comm.is_master()) {
       walls.insert(walls.end(), meta.wall_pos.begin(), meta.wall_pos.end());
@@ -139,9 +165,10 @@ CheckpointData read_checkpoint(const std::string& path) {
   if (fmt != kCheckpointFormat)
     throw InputError("'" + path + "' is a '" + fmt + "' file, not a '" + kCheckpointFormat + "'");
   const long ver = f.attr_long("/", "format_version");
-  if (ver != kCheckpointVersion)
-    throw InputError("'" + path + "' has checkpoint format version " + std::to_string(ver) + "; this build reads version " +
-                     std::to_string(kCheckpointVersion));
+  if (ver != kCheckpointVersion && ver != 1)
+    throw InputError("'" + path + "' has checkpoint format version " + std::to_string(ver) +
+                     "; this build reads versions 1 to " + std::to_string(kCheckpointVersion) +
+                     " (written by code " + f.attr_string("/", "code_version") + ")");
   auto& m = d.meta;
   m.code_version = f.attr_string("/", "code_version");
   m.step = f.attr_long("/", "step");
@@ -204,6 +231,9 @@ CheckpointData read_checkpoint(const std::string& path) {
   cs.add(fnv1a(ts.data(), ts.size()));
   if (cs.lo != f.attr_long("/", "checksum_lo") || cs.hi != f.attr_long("/", "checksum_hi"))
     throw InputError("'" + path + "' fails its checksum (corrupt or modified)");
+  if (ver >= 2 && meta_hash(m, flags) != f.attr_long("/", "checksum_meta"))
+    throw InputError("'" + path + "' fails its metadata checksum (clock, walls, flags, stage or config corrupt or "
+                     "modified)");
   d.series = TimeSeries::from_bytes(std::vector<char>(ts.begin(), ts.end()));
   return d;
 }

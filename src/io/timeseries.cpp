@@ -108,26 +108,45 @@ std::vector<char> TimeSeries::to_bytes() const {
 }
 
 TimeSeries TimeSeries::from_bytes(const std::vector<char>& b) {
+  // Every size is checked against the bytes left before anything is allocated (fuzzed:
+  // tests/fuzz/fuzz_timeseries_bytes.cpp): a damaged record gives an InputError, never a huge
+  // allocation or a read past the end.
+  auto bad = [](const std::string& why) {
+    return InputError("the time-series record of the checkpoint is malformed (" + why + ")");
+  };
   TimeSeries t;
   if (b.empty()) return t;
-  ByteReader r(b);
-  const auto nn = r.get<std::uint64_t>();
-  for (std::uint64_t k = 0; k < nn; ++k) {
-    const auto len = r.get<std::uint64_t>();
-    std::string n;
-    for (std::uint64_t q = 0; q < len; ++q) n.push_back(r.get<char>());
-    t.names_.push_back(n);
+  try {
+    ByteReader r(b);
+    const auto nn = r.get<std::uint64_t>();
+    if (nn > r.remaining() / 8) throw bad("column count " + std::to_string(nn) + " exceeds the record");
+    for (std::uint64_t k = 0; k < nn; ++k) {
+      const auto len = r.get<std::uint64_t>();
+      if (len > r.remaining()) throw bad("column name length exceeds the record");
+      std::string n;
+      for (std::uint64_t q = 0; q < len; ++q) n.push_back(r.get<char>());
+      t.names_.push_back(n);
+    }
+    const auto nr = r.get<std::uint64_t>();
+    if (nn > 0 && nr > r.remaining() / 8 / nn) throw bad("row count " + std::to_string(nr) + " exceeds the record");
+    t.data_.assign(nn, std::vector<double>(nn > 0 ? nr : 0));
+    for (auto& col : t.data_)
+      for (auto& x : col) x = r.get<double>();
+    const auto bins = r.get<std::int64_t>();
+    if (bins < 0 || bins > (1 << 24)) throw bad("PDF bin count " + std::to_string(bins));
+    t.bins_ = static_cast<int>(bins);
+    const auto np = r.get<std::uint64_t>();
+    if (np > r.remaining() / 16) throw bad("PDF size exceeds the record");
+    t.pdf_fn_.resize(np);
+    t.pdf_ft_.resize(np);
+    for (auto& x : t.pdf_fn_) x = r.get<double>();
+    for (auto& x : t.pdf_ft_) x = r.get<double>();
+    if (!r.done()) throw bad(std::to_string(r.remaining()) + " trailing bytes");
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw bad(e.what());
   }
-  const auto nr = r.get<std::uint64_t>();
-  t.data_.assign(nn, std::vector<double>(nr));
-  for (auto& col : t.data_)
-    for (auto& x : col) x = r.get<double>();
-  t.bins_ = static_cast<int>(r.get<std::int64_t>());
-  const auto np = r.get<std::uint64_t>();
-  t.pdf_fn_.resize(np);
-  t.pdf_ft_.resize(np);
-  for (auto& x : t.pdf_fn_) x = r.get<double>();
-  for (auto& x : t.pdf_ft_) x = r.get<double>();
   return t;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numeric>
 
@@ -15,11 +16,11 @@ namespace {
 constexpr int kWallSums = kNumWalls * 5;                    // force xyz, kn, contacts
 constexpr int kMeasureSums = 5 + 2 * kOverlapClasses;       // unbalanced, n, contact force, n, ke, overlaps
 constexpr int kNSums = kWallSums + kMeasureSums;
-constexpr int kNMax = 4;                                    // max disp, max overlap, max speed, measured flag
+constexpr int kNMax = 5;                                    // max disp, max overlap, max speed, measured, fault flag
 
 struct Broadcast {
   double vel[kNumWalls];
-  std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt;
+  std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt, fault;
 };
 
 Box grid_region(const Box& walls, double reach) {
@@ -90,6 +91,8 @@ void Simulation::sort_owned_by_id() {
 }
 
 void Simulation::rebuild() {
+  // 0. no NaN/Inf or escaped particle may enter the cell lists and the migration (issue 9)
+  check_health(false);
   // 1. history of every active contact (ids still valid for ghosts), plus any pending restart history
   {
     StageTimers::Scope t(timers_, Stage::Migration);
@@ -184,22 +187,37 @@ void Simulation::step(Controller& ctrl) {
     StageTimers::Scope t(timers_, Stage::Ghosts);
     domain_.forward(ps_);
   }
-  {
-    StageTimers::Scope t(timers_, Stage::Contacts);
-    compute_pair_contacts(ps_, s_.table, s_.dt, pairs_);
-  }
-  {
-    StageTimers::Scope t(timers_, Stage::Walls);
-    wall_sums_.clear();
-    compute_wall_contacts(ps_, s_.wall_params, walls_, s_.dt, wall_list_, wall_sums_);
-  }
-  SyncData d;
-  if (flags_.measure) {
+  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
+  // (whose sums would throw on a NaN on one rank only)
+  if ((s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe) {
     StageTimers::Scope t(timers_, Stage::Stats);
-    measure(d);
+    check_health(true);
+  }
+  // A NumericalError of a local stage (a NaN reaching a FixedSum, coincident centres) is held
+  // and diagnosed collectively at the end of the step, so that no rank is left waiting.
+  local_fault_.clear();
+  SyncData d;
+  try {
+    {
+      StageTimers::Scope t(timers_, Stage::Contacts);
+      compute_pair_contacts(ps_, s_.table, s_.dt, pairs_);
+    }
+    {
+      StageTimers::Scope t(timers_, Stage::Walls);
+      wall_sums_.clear();
+      compute_wall_contacts(ps_, s_.wall_params, walls_, s_.dt, wall_list_, wall_sums_);
+    }
+    if (flags_.measure) {
+      StageTimers::Scope t(timers_, Stage::Stats);
+      measure(d);
+    }
+  } catch (const NumericalError& e) {
+    local_fault_ = e.what();
   }
   if (flags_.observe && observer_) {
     StageTimers::Scope t(timers_, Stage::Stats);
+    // the observer is collective: agree first that no rank holds a fault
+    if (comm_.max(local_fault_.empty() ? 0.0 : 1.0) > 0) check_health(false);
     observer_(*this);
   }
   {
@@ -223,7 +241,8 @@ void Simulation::step(Controller& ctrl) {
   sums[q++] = d.kinetic_energy;
   for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_big_overlap[t];
   for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_by_type[t];
-  double maxes[kNMax] = {d.max_disp, d.max_overlap_frac, d.max_speed, d.measured ? 1.0 : 0.0};
+  double maxes[kNMax] = {d.max_disp, d.max_overlap_frac, d.max_speed, d.measured ? 1.0 : 0.0,
+                         local_fault_.empty() ? 0.0 : 1.0};
   comm_.reduce_sync(sums.data(), kNSums, maxes, kNMax, 0);
 
   Broadcast b{};
@@ -251,12 +270,7 @@ void Simulation::step(Controller& ctrl) {
     std::array<double, kNumWalls> vel = walls_.vel;
     StepFlags f;
     try {
-      if (!std::isfinite(r.walls.kn[0].value())) throw NumericalError("wall stiffness sum is not finite");
-      if (r.measured && s_.max_overlap_frac > 0 && r.max_overlap_frac > s_.max_overlap_frac)
-        throw NumericalError("largest overlap is " + std::to_string(r.max_overlap_frac) +
-                             " of the smaller radius, above faults.max_overlap_frac = " +
-                             std::to_string(s_.max_overlap_frac));
-      ctrl.control(r, walls_, step_, s_.dt, vel, f);
+      if (maxes[4] == 0) ctrl.control(r, walls_, step_, s_.dt, vel, f);
     } catch (const std::exception& e) {
       err = e.what();
     }
@@ -272,10 +286,14 @@ void Simulation::step(Controller& ctrl) {
     b.checkpoint = f.checkpoint;
     b.snapshot = f.snapshot;
     b.halt = f.halt;
+    b.fault = maxes[4] > 0 ? 1 : 0;
   }
   comm_.bcast_string(err);
-  if (!err.empty()) throw NumericalError(err);
+  if (!err.empty())
+    throw FaultError("numerical fault at step " + std::to_string(step_) + " (time " + std::to_string(time_) +
+                     " s): " + err);
   comm_.bcast(&b, sizeof b, 0);
+  if (b.fault) check_health(false);  // a rank holds a kernel error: diagnose (throws on every rank)
   for (int k = 0; k < kNumWalls; ++k) walls_.vel[k] = b.vel[k];
   walls_.move(s_.dt);
   ++step_;
@@ -287,6 +305,39 @@ void Simulation::step(Controller& ctrl) {
   flags_.snapshot = b.snapshot;
   flags_.halt = b.halt;
   if (b.rebuild) rebuild_pending_ = true;
+}
+
+void Simulation::check_health(bool full) {
+  HealthReport r;
+  scan_particles(ps_, walls_, full, r);
+  if (comm_.is_master()) scan_walls(walls_, r);
+  if (full) scan_overlaps(ps_, pairs_, wall_list_, walls_, s_.health.max_overlap_frac, r);
+  if (!local_fault_.empty()) r.rec[static_cast<int>(FaultKind::Kernel)].offer(0, 0, local_fault_);
+  // ONE exact all-reduce: every rank takes the same decision
+  std::vector<FixedSum> sums = {r.kinetic_energy, r.mass, FixedSum(static_cast<double>(r.faults()))};
+  sums = comm_.sum(sums);
+  const double ke = sums[0].value();
+  const std::string ke_msg = kinetic_energy_fault(s_.health, ke, sums[1].value(), ke_ref_);
+  if (full) ke_ref_ = ke;
+  if (sums[2].value() == 0 && ke_msg.empty()) return;
+  // a fault: gather the reports to rank 0 for the diagnosis
+  const auto all = comm_.gather_bytes(r.to_bytes(), 0);
+  std::string msg;
+  if (comm_.is_master()) {
+    HealthReport m;
+    for (const auto& b : all) m.merge(HealthReport::from_bytes(b));
+    char head[160];
+    std::snprintf(head, sizeof head, "numerical fault at step %ld (time %.6g s, dt %.6g s):", step_, time_, s_.dt);
+    msg = head + m.describe();
+    if (!ke_msg.empty()) {
+      char fast[200];
+      std::snprintf(fast, sizeof fast, "; the largest is particle %lld with %.6g J, v = (%.6g, %.6g, %.6g) m/s",
+                    static_cast<long long>(m.max_ke_id), m.max_ke, m.max_ke_v.x(), m.max_ke_v.y(), m.max_ke_v.z());
+      msg += "\n  " + ke_msg + fast;
+    }
+  }
+  comm_.bcast_string(msg);
+  throw FaultError(msg);
 }
 
 bool Simulation::run(Controller& ctrl, long max_steps) {

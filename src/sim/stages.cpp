@@ -151,6 +151,8 @@ void ShearStage::control(const SyncData& d, const Walls& w, long step, double dt
   const double s2_target = b_ * s1 + (1.0 - b_) * sigma3_;
   set_axis(vel, 1, axis_servo(servo_[1], d, w, 1, s2_target, dt, alpha_, vmax_, Ti_));
   set_axis(vel, 2, axis_servo(servo_[2], d, w, 2, sigma3_, dt, alpha_, vmax_, Ti_));
+  watch_.update(step, 1, s2_target, axis_stress(w, d.walls, 1));
+  watch_.update(step, 2, sigma3_, axis_stress(w, d.walls, 2));
   const long k = step + 1 - start_;
   snap_label_.clear();
   snap_due_ = -1;
@@ -186,13 +188,19 @@ std::string ShearStage::label_of(double eps1_pct) {
 
 std::vector<double> ShearStage::save() const {
   return {static_cast<double>(start_), L0_[0], L0_[1], L0_[2], next_out_, static_cast<double>(next_snap_),
-          finishing_ ? 1.0 : 0.0, servo_[1].integral, servo_[2].integral, static_cast<double>(snap_due_)};
+          finishing_ ? 1.0 : 0.0, servo_[1].integral, servo_[2].integral, static_cast<double>(snap_due_),
+          static_cast<double>(watch_.out_since(1)), static_cast<double>(watch_.out_since(2))};
 }
 void ShearStage::load(const std::vector<double>& s) {
-  // 10 values; 9 in checkpoints written before the pending snapshot was saved
-  if (s.size() != 10 && s.size() != 9) throw InputError("checkpoint: shear stage state has the wrong size");
+  // 12 values; 10 before the servo budget was saved, 9 before the pending snapshot was saved
+  if (s.size() != 12 && s.size() != 10 && s.size() != 9)
+    throw InputError("checkpoint: shear stage state has the wrong size");
+  if (s.size() == 12) {
+    watch_.set_out_since(1, static_cast<long>(s[10]));
+    watch_.set_out_since(2, static_cast<long>(s[11]));
+  }
   // a snapshot decided at the checkpointed step is written at the next one: restore its label
-  snap_due_ = s.size() == 10 ? static_cast<long>(s[9]) : -1;
+  snap_due_ = s.size() >= 10 ? static_cast<long>(s[9]) : -1;
   snap_label_.clear();
   if (snap_due_ >= 0 && snap_due_ < static_cast<long>(snaps_.size())) snap_label_ = label_of(snaps_[snap_due_]);
   servo_[1].integral = s[7];

@@ -139,7 +139,8 @@ void TriaxialTest::setup_new() {
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
     } catch (const std::exception& e) {
-      err = "cannot prepare output folder '" + dir_ + "': " + e.what();
+      err = "cannot prepare output folder '" + dir_ + "': " + e.what() +
+            "; output.dir must name a folder that can be created and written";
     }
   }
   comm_.bcast_string(err);
@@ -181,7 +182,7 @@ void TriaxialTest::setup_new() {
   s.imbalance_threshold = cfg_.get_real("decomposition.imbalance_threshold");
   s.check_every = static_cast<int>(cfg_.get_int("decomposition.check_every"));
   s.overlap_report_frac = cfg_.get_real("faults.overlap_report_frac");
-  s.max_overlap_frac = cfg_.get_real("faults.max_overlap_frac");
+  s.health = health_settings_from_config(cfg_);
   s.dt = 1.0;
   sim_ = std::make_unique<Simulation>(comm_, s);
   sim_->initialize(parts, Walls::from_box(spec.box), placement_);
@@ -202,12 +203,24 @@ void TriaxialTest::setup_restart(const std::string& path) {
   CheckpointData d = read_checkpoint(path);
   // the folders of the output (a checkpoint may have been copied into a new output.dir alone)
   std::string err;
+  if (comm_.is_master() && !opt_.overwrite && holds_results(dir_)) {
+    // continuing a run in its own folder is fine; writing over another run's results is not
+    std::error_code ec;
+    const fs::path own = fs::weakly_canonical(fs::path(dir_) / "checkpoints", ec);
+    const fs::path from = fs::weakly_canonical(fs::path(path), ec).parent_path();
+    if (own != from)
+      err = "output folder '" + dir_ + "' already holds results of another run; restarting from '" + path +
+            "' would overwrite them: pass --overwrite or choose another output.dir";
+  }
+  comm_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
   if (comm_.is_master()) {
     try {
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
     } catch (const std::exception& e) {
-      err = "cannot prepare output folder '" + dir_ + "': " + e.what();
+      err = "cannot prepare output folder '" + dir_ + "': " + e.what() +
+            "; output.dir must name a folder that can be created and written";
     }
   }
   comm_.bcast_string(err);
@@ -221,7 +234,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   s.imbalance_threshold = cfg_.get_real("decomposition.imbalance_threshold");
   s.check_every = static_cast<int>(cfg_.get_int("decomposition.check_every"));
   s.overlap_report_frac = cfg_.get_real("faults.overlap_report_frac");
-  s.max_overlap_frac = cfg_.get_real("faults.max_overlap_frac");
+  s.health = health_settings_from_config(cfg_);
   s.dt = d.meta.dt;
   sim_ = std::make_unique<Simulation>(comm_, s);
   Walls w;
@@ -297,6 +310,7 @@ void TriaxialTest::enter_stage(const std::string& name) {
   } else {
     throw InputError("checkpoint names an unknown stage '" + name + "'");
   }
+  stage_->set_servo_watch(ServoWatch(cfg_.get_real("faults.servo_tol"), cfg_.get_int("faults.servo_max_steps")));
   apply_stage_contacts();
   StepFlags f;
   f.measure = f.observe = true;  // record the first state of every stage
@@ -408,6 +422,8 @@ void TriaxialTest::write_results(const std::string& status) {
 }
 
 void TriaxialTest::write_checkpoint_now() {
+  // never write a checkpoint of a bad state over the good ones (issue 9): throws FaultError
+  sim_->check_health(false);
   CheckpointMeta m;
   m.step = sim_->step_count();
   m.time = sim_->time();
@@ -437,6 +453,27 @@ void TriaxialTest::write_checkpoint_now() {
     write_results("running");
   }
   t_last_ckpt_ = now_s();
+}
+
+void TriaxialTest::inject_fault() {
+  const std::string& k = opt_.inject_fault;
+  const ParticleId target = n_particles_ / 2;
+  ParticleStore& ps = sim_->particles_mut();
+  if (k == "nan_velocity" || k == "kick") {
+    for (std::size_t a = 0; a < ps.n_owned(); ++a)
+      if (ps.id[a] == target) ps.v[a] = Vec3(k == "kick" ? 1000.0 : std::nan(""), 0, 0);
+  } else if (k == "wall_through") {
+    Walls& w = sim_->walls_mut();
+    w.pos[1] = 0.5 * (w.pos[0] + w.pos[1]);
+  } else if (k == "nan_wall") {
+    sim_->walls_mut().pos[5] = std::nan("");
+  } else {
+    throw InputError("--inject-fault '" + k + "': unknown kind; valid: nan_velocity, kick, wall_through, nan_wall");
+  }
+  if (comm_.is_master() && !opt_.quiet) {
+    std::printf("\n[dem] test hook: injected fault '%s' before step %ld\n", k.c_str(), sim_->step_count());
+    std::fflush(stdout);
+  }
 }
 
 void TriaxialTest::progress(bool force) {
@@ -472,6 +509,7 @@ int TriaxialTest::run() {
                       opt_.halt_after_steps, t_last_ckpt_);
       if (auto* r = dynamic_cast<RearrangeStage*>(stage_.get()))
         sim_->set_growth(r->growth_at(sim_->step_count(), placement_));
+      if (!opt_.inject_fault.empty() && sim_->step_count() == opt_.inject_step) inject_fault();
       const bool observing = sim_->flags().observe;
       have_micro_ = false;
       sim_->step(ctrl);
@@ -517,6 +555,20 @@ int TriaxialTest::run() {
       if (comm_.is_master() && now_s() - t_last_results_ > 30.0) write_results("running");
       progress(false);
     }
+  } catch (const FaultError& e) {
+    // a diagnosed numerical fault (on every rank): record it, name the last good checkpoint
+    std::string msg = e.what();
+    if (comm_.is_master()) {
+      const std::string ck = latest_checkpoint(dir_ + "/checkpoints");
+      msg += ck.empty() ? "\n  no checkpoint was written before the fault"
+                        : "\n  the last good checkpoint is kept: " + ck + " (continue from it with --restart " + ck +
+                              " once the cause is fixed)";
+      try {
+        write_results("failed: " + msg);
+      } catch (...) {
+      }
+    }
+    throw FaultError(msg);
   } catch (const std::exception& e) {
     try {
       write_results(std::string("failed: ") + e.what());

@@ -18,6 +18,7 @@ import subprocess
 import sys
 
 import h5py
+import numpy as np
 
 EXIT_INPUT = 2
 
@@ -175,6 +176,58 @@ def main():
     o = fresh("wrong_type")
     r.case("wrong_type", "wrong type", ["--set", "shear.b=[0.5]", "--set", f"output.dir={o}"],
            ["'shear.b'", "must be a number"], out_dir=o)
+    # ---- issue 9: more config cases, from a file
+    o = fresh("unknown_section")
+    p = cfg_file("unknown_section", f'[shearing]\nb = 0.5\n[output]\ndir = "{o}"\n')
+    r.case("unknown_section", "unknown key in a file (config file: `[shearing] b = 0.5`)", [p],
+           [p, "unknown key 'shearing.b'", "--print-config"], out_dir=o)
+    o = fresh("wrong_type_file")
+    p = cfg_file("wrong_type_file", f'[output]\ncsv = "yes"\ndir = "{o}"\n')
+    r.case("wrong_type_file", "wrong type in a file (config file: `[output] csv = \"yes\"`)", [p],
+           [p, "'output.csv' must be a boolean (true/false)", "got a TOML string"], out_dir=o)
+    o = fresh("int_for_real")
+    r.case("int_for_real", "a real where an integer is needed", ["--set", "sample.seed=1.5", "--set", f"output.dir={o}"],
+           ["'sample.seed' must be an integer", "floating"], out_dir=o)
+    o = fresh("list_length")
+    r.case("list_length", "sample.box_mm with two elements", ["--set", "sample.box_mm=[80, 39.1]", "--set",
+                                                              f"output.dir={o}"],
+           ["'sample.box_mm' must have 3 elements; got 2"], out_dir=o)
+    o = fresh("bad_choice")
+    r.case("bad_choice", "decomposition.method not one of the choices",
+           ["--set", "decomposition.method=scotch", "--set", f"output.dir={o}"],
+           ["'decomposition.method' = 'scotch' is not valid", "one of 'cartesian' 'metis'"], out_dir=o)
+    o = fresh("toml_syntax")
+    p = cfg_file("toml_syntax", f'[shear\nb = 0.5\n[output]\ndir = "{o}"\n')
+    r.case("toml_syntax", "config file that is not TOML (config file: `[shear` without `]`)", [p],
+           [p, "not valid TOML"], out_dir=o)
+    o = fresh("toml_nesting")
+    p = cfg_file("toml_nesting", "[sample]\nsand_psd = " + "[" * 40 + "]" * 40 + f'\n[output]\ndir = "{o}"\n')
+    r.case("toml_nesting", "arrays nested 40 deep (found by fuzzing: toml11 would recurse until the stack overflows)",
+           [p], [p, "line 2", "nested deeper than 16 levels"], out_dir=o)
+    o = fresh("set_syntax")
+    r.case("set_syntax", "--set without '='", ["--set", "shear.b", "--set", f"output.dir={o}"],
+           ["--set shear.b", "expected section.key=value"], out_dir=o)
+    o = fresh("set_value_syntax")
+    r.case("set_value_syntax", "--set with a value that is not TOML", ["--set", "shear.b=0.5.1", "--set",
+                                                                       f"output.dir={o}"],
+           ["'0.5.1' is not a valid TOML value for 'shear.b' (a number)"], out_dir=o)
+    o = fresh("output_interval")
+    r.case("output_interval", "contradictory: shear.output_interval_pct >= shear.eps1_end_pct",
+           ["--set", "shear.output_interval_pct=2", "--set", "shear.eps1_end_pct=1", "--set",
+            "shear.snapshot_strains_pct=[0, 1]", "--set", f"output.dir={o}"],
+           ["'shear.output_interval_pct' = 2 %", "'shear.eps1_end_pct' = 1 %",
+            "valid: 0 < shear.output_interval_pct < shear.eps1_end_pct"], out_dir=o)
+    o = fresh("snapshot_beyond")
+    r.case("snapshot_beyond", "contradictory: a snapshot strain beyond shear.eps1_end_pct",
+           ["--set", "shear.snapshot_strains_pct=[0, 20]", "--set", f"output.dir={o}"],
+           ["'shear.snapshot_strains_pct' holds 20 %", "'shear.eps1_end_pct' = 15 %"], out_dir=o)
+    o = fresh("fault_key_range")
+    r.case("fault_key_range", "faults.check_every < 0", ["--set", "faults.check_every=-1", "--set", f"output.dir={o}"],
+           ["'faults.check_every' = -1 is out of range; valid range [0, 1000000000]"], out_dir=o)
+    o = fresh("inject_syntax")
+    r.case("inject_syntax", "test hook --inject-fault without a step", ["--inject-fault", "kick", "--set",
+                                                                        f"output.dir={o}"],
+           ["--inject-fault 'kick': expected KIND@STEP"], out_dir=o)
 
     # ---- restart files
     tiny, ck = r.tiny_run("tiny")
@@ -212,6 +265,32 @@ def main():
     o = fresh("restart_corrupt")
     r.case("restart_corrupt", "checkpoint with one flipped bit in a particle position",
            ["--restart", corrupt, "--set", f"output.dir={o}"], [corrupt, "checksum"], out_dir=o)
+    # issue 9: another format version, a flipped bit in the metadata (a wall position)
+    ver = os.path.join(w, "files", "ckpt_version99.h5")
+    shutil.copy(ck, ver)
+    with h5py.File(ver, "r+") as f:
+        f.attrs["format_version"] = np.int64(99)
+    o = fresh("restart_version")
+    r.case("restart_version", "checkpoint of another format version (format_version = 99)",
+           ["--restart", ver, "--set", f"output.dir={o}"], [ver, "format version 99", "reads versions 1 to 2"],
+           out_dir=o)
+    meta = os.path.join(w, "files", "ckpt_meta_corrupt.h5")
+    shutil.copy(ck, meta)
+    with h5py.File(meta, "r") as f:
+        off = f["walls"].id.get_offset()
+    with open(meta, "r+b") as f:
+        f.seek(off + 8 * 1)  # position of wall x+
+        b = f.read(1)
+        f.seek(off + 8 * 1)
+        f.write(bytes([b[0] ^ 0x01]))
+    o = fresh("restart_meta_corrupt")
+    r.case("restart_meta_corrupt", "checkpoint with one flipped bit in a wall position (metadata)",
+           ["--restart", meta, "--set", f"output.dir={o}"], [meta, "fails its metadata checksum"], out_dir=o)
+    empty = os.path.join(w, "files", "ckpt_empty.h5")
+    open(empty, "w").close()
+    o = fresh("restart_empty")
+    r.case("restart_empty", "restart file of 0 bytes", ["--restart", empty, "--set", f"output.dir={o}"],
+           [empty, "not an HDF5 file"], out_dir=o)
     o = fresh("restart_missing")
     r.case("restart_missing", "restart file does not exist",
            ["--restart", os.path.join(w, "files", "nope.h5"), "--set", f"output.dir={o}"], ["nope.h5", "does not exist"],
@@ -230,6 +309,23 @@ def main():
            [f"'{tiny}'", "already holds results", "--overwrite"], watch=tiny)
     r.case("existing_results_np2", "the same at np 2", ["--set", "sample.scale=0.15", "--set", f"output.dir={tiny}"],
            [f"'{tiny}'", "already holds results", "--overwrite"], np_=2, watch=tiny)
+    # issue 9: a restart from another run's checkpoint into a folder holding results
+    other = os.path.join(w, "files", "ckpt_other.h5")
+    shutil.copy(ck, other)
+    r.case("restart_into_results", "--restart of a checkpoint from elsewhere into an output.dir holding results",
+           ["--restart", other, "--set", f"output.dir={tiny}"],
+           [f"'{tiny}'", "already holds results of another run", "--overwrite"], watch=tiny)
+    # issue 9: output.dir that cannot be a folder
+    afile = os.path.join(w, "files", "a_file")
+    with open(afile, "w") as f:
+        f.write("x\n")
+    r.case("output_is_file", "output.dir is an existing regular file",
+           ["--set", "sample.scale=0.15", "--set", f"output.dir={afile}", "--quiet"],
+           [f"'{afile}'", "cannot prepare output folder", "output.dir must name a folder that can be created"],
+           watch=os.path.join(w, "files"))
+    r.case("output_under_file", "output.dir below a regular file (np 2)",
+           ["--set", "sample.scale=0.15", "--set", f"output.dir={afile}/out", "--quiet"],
+           [f"'{afile}/out'", "cannot prepare output folder"], np_=2, watch=os.path.join(w, "files"))
     r.case("existing_results_overwrite_bad", "--overwrite, but the sample cannot be generated",
            ["--set", "sample.scale=0.15", "--set", "sample.placement_radius_factor=1.0", "--set", f"output.dir={tiny}",
             "--overwrite", "--quiet"], ["'sample.placement_radius_factor'"], watch=tiny)

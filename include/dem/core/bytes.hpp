@@ -39,6 +39,7 @@ class ByteReader {
     }
   }
   bool done() const { return p_ == end_; }
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
 
  private:
   template <class T>

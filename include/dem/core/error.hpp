@@ -24,4 +24,12 @@ class NumericalError : public Error {
   using Error::Error;
 };
 
+/// A numerical fault diagnosed collectively (Simulation::check_health, or the rank-0 controller):
+/// raised on EVERY rank at once with the same message, so the run can end cleanly (exit code 4,
+/// kExitFault) instead of aborting. The message is the diagnosis (docs/reliability.md).
+class FaultError : public NumericalError {
+ public:
+  using NumericalError::NumericalError;
+};
+
 }  // namespace dem

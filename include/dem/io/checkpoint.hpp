@@ -17,7 +17,9 @@
 namespace dem {
 
 inline constexpr const char* kCheckpointFormat = "dem-triaxial-checkpoint";
-inline constexpr long kCheckpointVersion = 1;
+/// 2: the metadata (clock, walls, flags, stage state, config) is covered by a checksum too
+/// (attribute checksum_meta). Version 1 files (no metadata checksum) are still read.
+inline constexpr long kCheckpointVersion = 2;
 
 struct CheckpointMeta {
   long step = 0;

@@ -2,7 +2,7 @@
 /// The Simulation owns the parts and advances them. step() reads as the list of named stages of
 /// one time step (ARCHITECTURE principle 2):
 ///
-///   rebuild_or_forward → pair_contacts → wall_contacts → [measure] → [observe]
+///   rebuild_or_forward → [check_health] → pair_contacts → wall_contacts → [measure] → [observe]
 ///   → damp_and_integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast)
 ///   → move_walls
 ///
@@ -20,6 +20,7 @@
 #include "dem/neighbor/pair_list.hpp"
 #include "dem/parallel/domain.hpp"
 #include "dem/particles/particle_store.hpp"
+#include "dem/sim/health.hpp"
 #include "dem/walls/walls.hpp"
 
 namespace dem {
@@ -83,7 +84,7 @@ struct SimSettings {
   double imbalance_threshold = 1.1;
   int check_every = 20;          ///< rebuilds between imbalance checks
   double overlap_report_frac = 0.2;
-  double max_overlap_frac = 0;   ///< fault threshold (0 = off)
+  HealthSettings health;         ///< numerical fault detectors (faults.*, issue 9)
 };
 
 class Simulation {
@@ -107,6 +108,12 @@ class Simulation {
   void step(Controller& ctrl);
   /// Run until the controller says stop (or max_steps; returns false then).
   bool run(Controller& ctrl, long max_steps);
+
+  /// The health stage (issue 9, dem/sim/health.hpp). Collective. `full`: also the overlaps (needs
+  /// the ghost positions current, i.e. right after rebuild_or_forward) and the update of the
+  /// kinetic-energy reference; otherwise the owned particles and the walls only (before a rebuild,
+  /// before a checkpoint). On a fault, throws FaultError on every rank with the diagnosis.
+  void check_health(bool full);
 
   /// Force a neighbour rebuild (and a repartition) before the next step.
   void request_rebuild(bool repartition = false) { rebuild_pending_ = true; repartition_pending_ |= repartition; }
@@ -174,6 +181,8 @@ class Simulation {
   bool rebuild_pending_ = true;
   bool repartition_pending_ = true;
   bool growth_changed_ = false;
+  double ke_ref_ = -1;       ///< kinetic energy at the last full health check (< 0: none yet)
+  std::string local_fault_;  ///< a NumericalError a kernel raised on this rank this step
   std::vector<PairHistoryEntry> pending_pairs_;
   std::vector<WallHistoryEntry> pending_walls_;
 };

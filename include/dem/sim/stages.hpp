@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/sim/health.hpp"
 #include "dem/sim/simulation.hpp"
 
 namespace dem {
@@ -29,6 +30,8 @@ class StageController : public Controller {
   virtual std::string status(const SyncData& d, const Walls& w) const = 0;
   /// Fraction done (for the ETA), 0..1.
   virtual double progress(const SyncData& d, const Walls& w, long step) const = 0;
+  /// The servo budget (faults.servo_tol, faults.servo_max_steps) of stages that hold a stress.
+  virtual void set_servo_watch(const ServoWatch&) {}
 
  protected:
   Vec3 L0_ = Vec3::Ones();
@@ -102,6 +105,7 @@ class ShearStage : public StageController {
   const std::string& snapshot_label() const { return snap_label_; }
   /// Snapshot label of an axial strain [%], e.g. "eps1_05.00_pct".
   static std::string label_of(double eps1_pct);
+  void set_servo_watch(const ServoWatch& w) override { watch_ = w; }
 
  private:
   long start_;
@@ -115,6 +119,7 @@ class ShearStage : public StageController {
   std::string snap_label_;
   long snap_due_ = -1;  ///< index of the snapshot decided at the last step (saved: written after a restart)
   bool finishing_ = false;
+  ServoWatch watch_;    ///< sigma2 / sigma3 servo budget (issue 9)
 };
 
 /// Wall-stress summary from reduced sums.

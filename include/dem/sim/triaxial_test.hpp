@@ -28,10 +28,16 @@ struct RunOptions {
   std::string stop_after;       ///< "", "rearrange" or "isotropic": end the run after that stage
   long halt_after_steps = -1;   ///< checkpoint and stop when the step count (from the start of the test, not of
                                 ///< this run: it carries over restarts) reaches this (tests)
+  /// Test hook (issue 9, tests/regression/faults.py): damage the state before step inject_step.
+  /// nan_velocity: v of particle N/2 = (NaN, 0, 0); kick: v of particle N/2 = (1000, 0, 0) m/s;
+  /// wall_through: wall x+ jumps to the middle of the box; nan_wall: wall z+ position = NaN.
+  std::string inject_fault;
+  long inject_step = -1;
 };
 
 /// Exit codes of the run.
 inline constexpr int kExitHalted = 3;  ///< checkpointed and stopped (signal or step limit): resume with --restart
+inline constexpr int kExitFault = 4;   ///< a numerical fault was diagnosed (FaultError); the last good checkpoint is kept
 
 class TriaxialTest {
  public:
@@ -55,6 +61,7 @@ class TriaxialTest {
   void record_row();
   void write_results(const std::string& status);
   void write_checkpoint_now();
+  void inject_fault();
   void progress(bool force);
 
   Comm comm_;
