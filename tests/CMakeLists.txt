@@ -122,7 +122,8 @@ endif()
 # of one rank of a 2-rank run, restart, bit-identical to the uninterrupted run). docs/reliability.md.
 add_test(NAME triaxial_faults
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/faults.py --exe $<TARGET_FILE:dem_triaxial>
-    --mpiexec ${MPIEXEC_EXECUTABLE} --work ${CMAKE_CURRENT_BINARY_DIR}/faults_out)
+    --mpiexec ${MPIEXEC_EXECUTABLE} --shear-config ${CMAKE_CURRENT_SOURCE_DIR}/regression/crash_tiny.toml
+    --work ${CMAKE_CURRENT_BINARY_DIR}/faults_out)
 set_tests_properties(triaxial_faults PROPERTIES LABELS "faults" ENVIRONMENT "${DEM_REG_ENV}" PROCESSORS 2)
 add_test(NAME triaxial_crash_restart
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/crash_restart.py --exe $<TARGET_FILE:dem_triaxial>

@@ -52,7 +52,7 @@ std::uint64_t hash_string(const std::string& s, std::uint64_t h) {
 /// position or the clock is caught as well).
 long meta_hash(const CheckpointMeta& m, long flags) {
   std::uint64_t h = fnv1a(&m.step, sizeof m.step);
-  const double r[4] = {m.time, m.dt, m.growth, 0.0};
+  const double r[4] = {m.time, m.dt, m.growth, m.ke_reference};
   h = hash_doubles(r, 4, h);
   h = fnv1a(&flags, sizeof flags, h);
   h = hash_doubles(m.wall_pos.data(), m.wall_pos.size(), h);
@@ -122,6 +122,7 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, cons
     w.attr("time", meta.time);
     w.attr("dt", meta.dt);
     w.attr("growth", meta.growth);
+    w.attr("ke_reference", meta.ke_reference);
     w.attr("stage", meta.stage);
     w.attr("config", meta.config_toml);
     w.attr("checksum_lo", cs_lo);
@@ -175,6 +176,11 @@ CheckpointData read_checkpoint(const std::string& path) {
   m.time = f.attr_double("/", "time");
   m.dt = f.attr_double("/", "dt");
   m.growth = f.attr_double("/", "growth");
+  try {
+    m.ke_reference = f.attr_double("/", "ke_reference");
+  } catch (const InputError&) {
+    m.ke_reference = -1;  // version 1
+  }
   m.stage = f.attr_string("/", "stage");
   m.config_toml = f.attr_string("/", "config");
   const long flags = f.attr_long("/", "flags");

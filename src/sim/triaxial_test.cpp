@@ -245,6 +245,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   sim_->initialize(d.particles, w, d.meta.growth);
   sim_->install_history(d.pairs, d.walls);
   sim_->set_clock(d.meta.step, d.meta.time);
+  sim_->set_ke_reference(d.meta.ke_reference);
   series_ = d.series;
   // rebuild the snapshot index from the files
   if (comm_.is_master() && fs::is_directory(dir_ + "/snapshots")) {
@@ -429,6 +430,7 @@ void TriaxialTest::write_checkpoint_now() {
   m.time = sim_->time();
   m.dt = sim_->dt();
   m.growth = sim_->growth();
+  m.ke_reference = sim_->ke_reference();
   m.wall_pos = sim_->walls().pos;
   m.wall_vel = sim_->walls().vel;
   m.flags = sim_->flags();

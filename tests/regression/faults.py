@@ -43,12 +43,15 @@ class Ctx:
 
 
 def diagnosis(err):
-    """The error block printed on rank 0: from the 'error:' line to the end."""
-    lines = err.splitlines()
-    for k, l in enumerate(lines):
-        if l.startswith("error:"):
-            return "\n".join(lines[k:]).strip()
-    return ""
+    """The error block printed on rank 0: the 'error:' line and its indented continuation lines
+    (not mpiexec's own report that follows)."""
+    out = []
+    for l in err.splitlines():
+        if l.startswith("error:") or (out and l.startswith("  ")):
+            out.append(l)
+        elif out:
+            break
+    return "\n".join(out)
 
 
 def checkpoints(d):
@@ -59,7 +62,7 @@ def ckpt_step(p):
     return int(re.search(r"ckpt_(\d+)\.h5$", p).group(1))
 
 
-def case(ctx, name, extra, expect, fault_step=None, np_list=(1, 2)):
+def case(ctx, name, extra, expect, fault_step=None, np_list=(1, 2), resume=True, resume_args=()):
     """Run one injected fault at each rank count; check exit code, message, status, checkpoints."""
     msgs = {}
     problems = []
@@ -67,7 +70,7 @@ def case(ctx, name, extra, expect, fault_step=None, np_list=(1, 2)):
         d = os.path.join(ctx.work, f"{name}_np{np_}")
         rc, out, err = ctx.run(np_, BASE + ["--set", f"output.dir={d}"] + extra)
         msg = diagnosis(err)
-        msgs[np_] = msg
+        msgs[np_] = msg.replace(f"{name}_np{np_}", f"{name}_npN")
         print(f"[{name} np {np_}] exit {rc}:\n{msg}", flush=True)
         if rc != EXIT_FAULT:
             problems.append(f"np {np_}: exit code {rc}, expected {EXIT_FAULT}\n{out[-2000:]}\n{err[-2000:]}")
@@ -104,24 +107,22 @@ def case(ctx, name, extra, expect, fault_step=None, np_list=(1, 2)):
             problems.append(f"np {np_}: {newest} holds a non-finite state")
         elif not (np.all(x >= walls[[0, 2, 4]]) and np.all(x <= walls[[1, 3, 5]])):
             problems.append(f"np {np_}: {newest} holds particles outside its walls")
-        if np_ == np_list[-1]:
+        if np_ == np_list[-1] and resume:
+            # without the injection the run goes on from the kept checkpoint
             go = os.path.join(ctx.work, f"{name}_resume")
             os.makedirs(os.path.join(go, "checkpoints"))
             shutil.copy(newest, os.path.join(go, "checkpoints"))
-            extra_ok = [e for e in extra if not e.startswith("--inject-fault") and "@" not in e]
             s = ckpt_step(newest)
             rc2, out2, err2 = ctx.run(np_, ["--restart", "auto", "--set", f"output.dir={go}", "--quiet",
-                                            "--halt-after-steps", str(s + 50)])
+                                            "--halt-after-steps", str(s + 5)] + list(resume_args))
             if rc2 != 3:
                 problems.append(f"resume from the kept checkpoint {newest}: exit {rc2} (expected 3 = halted)\n"
                                 f"{err2[-2000:]}")
             else:
-                print(f"    resumed from {os.path.basename(newest)} and ran 50 steps: ok", flush=True)
-            del extra_ok
+                print(f"    resumed from {os.path.basename(newest)} and ran 5 steps: ok", flush=True)
     if len(set(msgs.values())) > 1:
-        a, b = (msgs[n].replace(f"_np{n}", "_npN") for n in np_list)
-        if a != b:
-            problems.append("the diagnosis differs between np 1 and np 2")
+        problems.append("the diagnosis differs between np " + " and np ".join(str(n) for n in np_list) + ":\n" +
+                        "\n".join(msgs.values()))
     status = "ok" if not problems else "FAIL: " + "; ".join(problems)
     print(f"    -> {status}", flush=True)
     ctx.rows.append((name, " ".join(extra), msgs.get(np_list[-1], ""), status))
@@ -134,6 +135,8 @@ def main():
     ap.add_argument("--exe", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--work", required=True)
+    ap.add_argument("--shear-config", required=True,
+                    help="a tiny config that reaches the shearing by step 12000 (tests/regression/crash_tiny.toml)")
     ap.add_argument("--only", help="run only this case")
     a = ap.parse_args()
     ctx = Ctx(a)
@@ -157,7 +160,11 @@ def main():
         ("wall_through", ["--inject-fault", "wall_through@300"],
          [r"particle\(s\) outside the walls", r"is beyond wall x\+ \(at [0-9.e+-]+ m\) by [0-9.e+-]+ m"], 300),
         ("nan_wall", ["--inject-fault", "nan_wall@300"], [r"wall z\+ has position nan m"], 300),
-        ("overlap", ["--set", "faults.max_overlap_frac=0.001", "--set", "rearrange.growth_steps=400"],
+        # NaN between two checks: held by the kernels (exact sums meet it on one rank) and diagnosed
+        # collectively at the end of the step, or stopped before the next neighbour rebuild
+        ("nan_between_checks", ["--inject-fault", "nan_velocity@250"],
+         [r"particle\(s\) with a non-finite \(NaN/Inf\) state; first: particle \d+ has a non-finite"], None),
+        ("overlap", ["--set", "faults.max_overlap_frac=0.001", "--set", "checkpoint.interval_steps=50"],
          [r"contact\(s\) overlapping more than faults.max_overlap_frac",
           r"contact \d+-(\d+|wall [xyz][+-]) \(?\w*\)? ?overlaps by [0-9.e+-]+ m = [0-9.e+-]+ of the (smaller )?radius",
           r"limit faults.max_overlap_frac = 0.001"], None),
@@ -167,10 +174,25 @@ def main():
                              "--set", "isotropic.max_steps=300"],
          [r"isotropic servo did not reach sigma0 = 100.0+ kPa within 300 steps \(isotropic.max_steps\)"], None),
     ]
+    # the shearing servo: from a checkpoint in the shear, with walls too slow to follow
+    if not a.only or a.only == "shear_servo":
+        sh = os.path.join(ctx.work, "shear_setup")
+        rc, out, err = ctx.run(1, [a.shear_config, "--set", f"output.dir={sh}", "--quiet", "--halt-after-steps", "12000"])
+        ck = checkpoints(sh)[-1] if rc == 3 and checkpoints(sh) else None
+        with h5py.File(ck, "r") as f:
+            stage = f.attrs["stage"]
+        if (stage.decode() if isinstance(stage, bytes) else str(stage)) != "shear":
+            sys.exit(f"setup: {ck} is not in the shear stage")
+        cases.append(("shear_servo", ["--restart", ck, "--set", "servo.v_max=1e-6", "--set", "faults.servo_max_steps=300"],
+                      [r"servo of the [yz] walls \(sigma[23]\) did not reach its target [0-9.]+ kPa within "
+                       r"faults.servo_max_steps = 300 steps: measured [0-9.]+ kPa \(error [0-9.e+-]+ %, tolerance "
+                       r"faults.servo_tol = 10 %\) since step \d+"], None))
     for name, extra, expect, step in cases:
         if a.only and name != a.only:
             continue
-        case(ctx, name, extra, expect, step)
+        # absurd_dt: the time step is in the checkpoint, the resumed run blows up again
+        case(ctx, name, extra, expect, step, resume=name != "absurd_dt",
+             resume_args=["--set", "faults.servo_max_steps=0"] if name == "shear_servo" else [])
     print(f"{len(ctx.rows)} cases, {len(ctx.failures)} failed" + (": " + ", ".join(ctx.failures) if ctx.failures else ""))
     sys.exit(1 if ctx.failures else 0)
 

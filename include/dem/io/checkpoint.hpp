@@ -32,6 +32,7 @@ struct CheckpointMeta {
   std::string stage;
   std::vector<double> stage_state;
   std::string code_version;
+  double ke_reference = -1;  ///< the fault detector's kinetic-energy reference (issue 9; -1: none)
 };
 
 struct CheckpointData {

@@ -114,6 +114,9 @@ class Simulation {
   /// kinetic-energy reference; otherwise the owned particles and the walls only (before a rebuild,
   /// before a checkpoint). On a fault, throws FaultError on every rank with the diagnosis.
   void check_health(bool full);
+  /// Kinetic-energy reference of the blow-up detector (checkpointed, so a restart detects alike).
+  double ke_reference() const { return ke_ref_; }
+  void set_ke_reference(double e) { ke_ref_ = e; }
 
   /// Force a neighbour rebuild (and a repartition) before the next step.
   void request_rebuild(bool repartition = false) { rebuild_pending_ = true; repartition_pending_ |= repartition; }
