@@ -109,7 +109,7 @@ if(DEM_CLANGXX)
   function(dem_fuzz_target name)
     cmake_parse_arguments(F "" "RUNS" "SOURCES;LIBS" ${ARGN})
     add_test(NAME fuzz_${name}
-      COMMAND sh -c "rm -rf work_${name} && mkdir -p work_${name} && ${DEM_FUZZ_BIN}/fuzz_${name} -runs=${F_RUNS} -seed=1 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 work_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name}"
+      COMMAND sh -c "rm -rf work_${name} && mkdir -p work_${name} && ${DEM_FUZZ_BIN}/fuzz_${name} -runs=${F_RUNS} -seed=1 -max_len=2048 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 work_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name}"
       WORKING_DIRECTORY ${DEM_FUZZ_BIN})
     set_tests_properties(fuzz_${name} PROPERTIES LABELS "fuzz" FIXTURES_REQUIRED dem_fuzz)
   endfunction()

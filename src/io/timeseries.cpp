@@ -128,6 +128,7 @@ TimeSeries TimeSeries::from_bytes(const std::vector<char>& b) {
       t.names_.push_back(n);
     }
     const auto nr = r.get<std::uint64_t>();
+    if (nn == 0 && nr != 0) throw bad(std::to_string(nr) + " rows without columns");
     if (nn > 0 && nr > r.remaining() / 8 / nn) throw bad("row count " + std::to_string(nr) + " exceeds the record");
     t.data_.assign(nn, std::vector<double>(nn > 0 ? nr : 0));
     for (auto& col : t.data_)
@@ -137,6 +138,9 @@ TimeSeries TimeSeries::from_bytes(const std::vector<char>& b) {
     t.bins_ = static_cast<int>(bins);
     const auto np = r.get<std::uint64_t>();
     if (np > r.remaining() / 16) throw bad("PDF size exceeds the record");
+    if (np != nr * static_cast<std::uint64_t>(bins))
+      throw bad("PDF size " + std::to_string(np) + " is not rows x bins = " + std::to_string(nr) + " x " +
+                std::to_string(bins));
     t.pdf_fn_.resize(np);
     t.pdf_ft_.resize(np);
     for (auto& x : t.pdf_fn_) x = r.get<double>();

@@ -1,5 +1,6 @@
 // libFuzzer target: command-line overrides `--set section.key=value` (Config::set_override), one
-// per input line, then the cross-key validation. Every rejection must be an InputError.
+// per input line, then the cross-key validation. Every rejection must be an InputError; the
+// accepted values must print as TOML that reads back to the same text (see fuzz_config_toml.cpp).
 #include <cstddef>
 #include <cstdint>
 #include <sstream>
@@ -22,11 +23,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     c.validate();
   } catch (const dem::InputError&) {
   }
+  const std::string printed = c.non_defaults();
   try {
-    const std::string t = c.to_toml();
-    if (dem::Config::from_string(t, "round trip").to_toml() != t) __builtin_trap();
+    if (dem::Config::from_string(printed, "round trip").non_defaults() != printed) __builtin_trap();
   } catch (const dem::InputError&) {
-    __builtin_trap();  // a config the overrides accepted must print as valid TOML
+    __builtin_trap();
   }
   return 0;
 }

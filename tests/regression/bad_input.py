@@ -202,7 +202,7 @@ def main():
            [p, "not valid TOML"], out_dir=o)
     o = fresh("toml_nesting")
     p = cfg_file("toml_nesting", "[sample]\nsand_psd = " + "[" * 40 + "]" * 40 + f'\n[output]\ndir = "{o}"\n')
-    r.case("toml_nesting", "arrays nested 40 deep (found by fuzzing: toml11 would recurse until the stack overflows)",
+    r.case("toml_nesting", "arrays nested 40 deep (toml11 parses nesting recursively: refused before it can exhaust the stack)",
            [p], [p, "line 2", "nested deeper than 16 levels"], out_dir=o)
     o = fresh("set_syntax")
     r.case("set_syntax", "--set without '='", ["--set", "shear.b", "--set", f"output.dir={o}"],
