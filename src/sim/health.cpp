@@ -89,6 +89,7 @@ void HealthReport::merge(const HealthReport& o) {
   for (int k = 0; k < kNumFaultKinds; ++k) rec[k].merge(o.rec[k]);
   kinetic_energy += o.kinetic_energy;
   mass += o.mass;
+  elastic_energy += o.elastic_energy;
   if (o.max_ke > max_ke || (o.max_ke == max_ke && o.max_ke_id < max_ke_id)) {
     max_ke = o.max_ke;
     max_ke_id = o.max_ke_id;
@@ -107,6 +108,7 @@ std::vector<char> HealthReport::to_bytes() const {
   }
   w.put(kinetic_energy.raw());
   w.put(mass.raw());
+  w.put(elastic_energy.raw());
   w.put(max_ke);
   w.put(max_ke_id);
   w.put(max_ke_v);
@@ -124,6 +126,7 @@ HealthReport HealthReport::from_bytes(const std::vector<char>& b) {
   }
   h.kinetic_energy = FixedSum::from_raw(r.get<Int128>());
   h.mass = FixedSum::from_raw(r.get<Int128>());
+  h.elastic_energy = FixedSum::from_raw(r.get<Int128>());
   h.max_ke = r.get<double>();
   h.max_ke_id = r.get<std::int64_t>();
   h.max_ke_v = r.get<Vec3>();
@@ -203,16 +206,23 @@ void scan_walls(const Walls& walls, HealthReport& r) {
   }
 }
 
-void scan_overlaps(const ParticleStore& ps, const PairList& pairs, const WallContactList& wl, const Walls& walls,
+void scan_contacts(const ParticleStore& ps, const PairList& pairs, const WallContactList& wl, const Walls& walls,
                    double max_frac, HealthReport& r) {
-  if (!(max_frac > 0)) return;
+  const bool overlaps = max_frac > 0;
   auto& rec = r.rec[static_cast<int>(FaultKind::Overlap)];
   const std::size_t nown = ps.n_owned();
+  auto energy = [&](double Fn, double g) {
+    const double e = 0.5 * std::fabs(Fn) * g;
+    if (std::isfinite(e) && e > 0) r.elastic_energy.add(std::min(e, 1e15));
+  };
+  const bool have_fn = pairs.Fn.size() == pairs.size() && pairs.active.size() == pairs.size();
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const std::int32_t a = pairs.i[k], b = pairs.j[k];
     if (static_cast<std::size_t>(a) >= nown) continue;  // each pair once: the owner of its lower id
     const double Rmin = std::min(ps.radius[a], ps.radius[b]);
     const double gap = ps.radius[a] + ps.radius[b] - (ps.x[b] - ps.x[a]).norm();
+    if (have_fn && pairs.active[k]) energy(pairs.Fn[k], gap);
+    if (!overlaps) continue;
     const double frac = gap / Rmin;
     if (frac > max_frac) {
       const std::int64_t lo = std::min(ps.id[a], ps.id[b]), hi = std::max(ps.id[a], ps.id[b]);
@@ -223,9 +233,12 @@ void scan_overlaps(const ParticleStore& ps, const PairList& pairs, const WallCon
                     g(max_frac) + ")");
     }
   }
+  const bool have_wfn = wl.Fn.size() == wl.size() && wl.active.size() == wl.size();
   for (std::size_t k = 0; k < wl.size(); ++k) {
     const int a = wl.p[k], wk = wl.wall[k];
     const double gap = (wk % 2 == 0 ? 1.0 : -1.0) * (ps.x[a][wk / 2] - walls.pos[wk]);
+    if (have_wfn && wl.active[k]) energy(wl.Fn[k], ps.radius[a] - gap);
+    if (!overlaps) continue;
     const double frac = (ps.radius[a] - gap) / ps.radius[a];
     if (frac > max_frac) {
       rec.offer(ps.id[a], -1 - wk,
@@ -242,9 +255,9 @@ std::string kinetic_energy_fault(const HealthSettings& s, double ke, double mass
   const double ref = std::max(reference, floor);
   if (!(ke > s.ke_growth * ref)) return "";
   return "kinetic energy " + g(ke) + " J is " + g(ke / ref) + " x its running reference " + g(ref) +
-         " J (the kinetic energy " + g(std::max(reference, 0.0)) + " J at the previous check, at least 1/2 M v^2 = " +
-         g(floor) + " J with faults.ke_floor_speed = " + g(s.ke_floor_speed) + " m/s), above faults.ke_growth = " +
-         g(s.ke_growth);
+         " J (the larger of the kinetic and the elastic energy at the previous check, " + g(std::max(reference, 0.0)) +
+         " J, at least 1/2 M v^2 = " + g(floor) + " J with faults.ke_floor_speed = " + g(s.ke_floor_speed) +
+         " m/s), above faults.ke_growth = " + g(s.ke_growth);
 }
 
 void ServoWatch::update(long step, int axis, double target, double measured) {

@@ -187,14 +187,9 @@ void Simulation::step(Controller& ctrl) {
     StageTimers::Scope t(timers_, Stage::Ghosts);
     domain_.forward(ps_);
   }
-  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
-  // (whose sums would throw on a NaN on one rank only)
-  if ((s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe) {
-    StageTimers::Scope t(timers_, Stage::Stats);
-    check_health(true);
-  }
   // A NumericalError of a local stage (a NaN reaching a FixedSum, coincident centres) is held
-  // and diagnosed collectively at the end of the step, so that no rank is left waiting.
+  // and diagnosed collectively (at the health stage or at the end of the step), so that no rank
+  // is left waiting.
   local_fault_.clear();
   SyncData d;
   try {
@@ -207,6 +202,16 @@ void Simulation::step(Controller& ctrl) {
       wall_sums_.clear();
       compute_wall_contacts(ps_, s_.wall_params, walls_, s_.dt, wall_list_, wall_sums_);
     }
+  } catch (const NumericalError& e) {
+    local_fault_ = e.what();
+  }
+  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
+  // (whose sums would throw on a NaN on one rank only)
+  if ((s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe) {
+    StageTimers::Scope t(timers_, Stage::Stats);
+    check_health(true);
+  }
+  try {
     if (flags_.measure) {
       StageTimers::Scope t(timers_, Stage::Stats);
       measure(d);
@@ -311,14 +316,15 @@ void Simulation::check_health(bool full) {
   HealthReport r;
   scan_particles(ps_, walls_, full, r);
   if (comm_.is_master()) scan_walls(walls_, r);
-  if (full) scan_overlaps(ps_, pairs_, wall_list_, walls_, s_.health.max_overlap_frac, r);
+  if (full) scan_contacts(ps_, pairs_, wall_list_, walls_, s_.health.max_overlap_frac, r);
   if (!local_fault_.empty()) r.rec[static_cast<int>(FaultKind::Kernel)].offer(0, 0, local_fault_);
   // ONE exact all-reduce: every rank takes the same decision
-  std::vector<FixedSum> sums = {r.kinetic_energy, r.mass, FixedSum(static_cast<double>(r.faults()))};
+  std::vector<FixedSum> sums = {r.kinetic_energy, r.mass, FixedSum(static_cast<double>(r.faults())),
+                                r.elastic_energy};
   sums = comm_.sum(sums);
   const double ke = sums[0].value();
   const std::string ke_msg = kinetic_energy_fault(s_.health, ke, sums[1].value(), ke_ref_);
-  if (full) ke_ref_ = ke;
+  if (full) ke_ref_ = std::max(ke, sums[3].value());
   if (sums[2].value() == 0 && ke_msg.empty()) return;
   // a fault: gather the reports to rank 0 for the diagnosis
   const auto all = comm_.gather_bytes(r.to_bytes(), 0);

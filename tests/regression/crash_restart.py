@@ -6,8 +6,9 @@ count; the files the killed run left are never half-written as if complete.
   crash_restart.py --exe build/bin/dem_triaxial --mpiexec mpiexec --config crash_tiny.toml --work DIR
 
 1. ref:   the uninterrupted run at np 2 (exit 0, status complete).
-2. crash: the same run at np 2; as soon as its first checkpoint file exists (written to
-          ckpt_*.h5.tmp, then renamed), rank 1 gets SIGKILL; the job must die (non-zero exit).
+2. crash: the same run at np 2; as soon as its 5th checkpoint file exists (written to
+          ckpt_*.h5.tmp, then renamed; step 5000, in the isotropic compression), rank 1 gets
+          SIGKILL; the job must die (non-zero exit).
 3. the folder it left: results.h5 opens and says 'running' (not complete), timeseries.csv has
    whole rows only, every snapshot and checkpoint under its final name opens (checkpoints: with
    its checksum verified by the restart below); temporaries are only ever *.tmp.
@@ -165,6 +166,8 @@ def main():
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--config", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--kill-after", type=int, default=5,
+                    help="kill once this many checkpoints exist (5: in the isotropic stage of crash_tiny.toml)")
     a = ap.parse_args()
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
@@ -180,17 +183,17 @@ def main():
     # the run to kill
     job = subprocess.Popen(mpi + ["--set", f"output.dir={crash}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True)
-    while not final_checkpoints(crash) and job.poll() is None:
+    while len(final_checkpoints(crash)) < a.kill_after and job.poll() is None:
         time.sleep(0.02)
     if job.poll() is not None:
-        fail(f"the run ended (exit {job.returncode}) before its first checkpoint\n{job.stdout.read()[-3000:]}")
+        fail(f"the run ended (exit {job.returncode}) before its checkpoint {a.kill_after}\n{job.stdout.read()[-3000:]}")
     pids = rank_pids(job.pid)
     if 1 not in pids:
         job.kill()
         fail(f"cannot find rank 1 among the children of mpiexec: {pids}")
-    first = os.path.basename(final_checkpoints(crash)[0])
+    last = os.path.basename(final_checkpoints(crash)[-1])
     os.kill(pids[1], signal.SIGKILL)
-    log(f"first checkpoint {first} exists: SIGKILL to rank 1 (pid {pids[1]})")
+    log(f"checkpoint {last} exists: SIGKILL to rank 1 (pid {pids[1]})")
     out, _ = job.communicate()
     if job.returncode == 0:
         fail("the job survived the kill of rank 1 with exit code 0")

@@ -84,19 +84,19 @@ TEST(Health, OverlapOncePerPairAndWall) {
   wl.p = {2};
   wl.wall = {5};
   HealthReport r;
-  scan_overlaps(ps, pl, wl, unit_box(), 0.4, r);
+  scan_contacts(ps, pl, wl, unit_box(), 0.4, r);
   const auto& rec = r.rec[static_cast<int>(FaultKind::Overlap)];
   ASSERT_EQ(rec.count, 2);
   EXPECT_NE(rec.text.find("contact 1-2 (ss) overlaps by 0.08 m = 0.8 of the smaller radius 0.1 m"), std::string::npos)
       << rec.text;
   HealthReport off;
-  scan_overlaps(ps, pl, wl, unit_box(), 0.0, off);
+  scan_contacts(ps, pl, wl, unit_box(), 0.0, off);
   EXPECT_EQ(off.faults(), 0);
   HealthReport pair_only;
-  scan_overlaps(ps, pl, wl, unit_box(), 0.6, pair_only);
+  scan_contacts(ps, pl, wl, unit_box(), 0.6, pair_only);
   EXPECT_EQ(pair_only.rec[static_cast<int>(FaultKind::Overlap)].count, 1);
   HealthReport wall_only;
-  scan_overlaps(ps, PairList{}, wl, unit_box(), 0.4, wall_only);
+  scan_contacts(ps, PairList{}, wl, unit_box(), 0.4, wall_only);
   EXPECT_EQ(wall_only.rec[static_cast<int>(FaultKind::Overlap)].count, 1);
   EXPECT_NE(wall_only.rec[3].text.find("contact 3-wall z+ overlaps by 0.05 m = 0.5 of the radius 0.1 m"),
             std::string::npos) << wall_only.rec[3].text;

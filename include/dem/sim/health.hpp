@@ -9,8 +9,9 @@
 ///  - a particle whose centre is beyond a wall plane (outside the sample box);
 ///  - an overlap above `faults.max_overlap_frac` of the smaller radius (particle-particle and
 ///    particle-wall contacts);
-///  - a kinetic-energy blow-up: KE > faults.ke_growth x the running reference (the KE at the
-///    previous check, at least the floor 1/2 M faults.ke_floor_speed^2);
+///  - a kinetic-energy blow-up: KE > faults.ke_growth x the running reference (the larger of the
+///    kinetic and the elastic contact energy at the previous check, at least the floor
+///    1/2 M faults.ke_floor_speed^2: elastic energy released into motion is not a blow-up);
 ///  - (in the stages, with ServoWatch) a servo that does not reach its target within a budget.
 ///
 /// What is reported does not depend on the rank count: for each kind the offender with the
@@ -66,6 +67,7 @@ struct HealthReport {
   std::array<FaultRecord, kNumFaultKinds> rec;
   FixedSum kinetic_energy;  ///< over finite owned particles [J] (terms capped at 1e15 J)
   FixedSum mass;            ///< over owned particles [kg]
+  FixedSum elastic_energy;  ///< 1/2 |Fn| g over the active contacts, each once [J]
   double max_ke = -1;       ///< largest single-particle KE [J] and its particle (ties: smaller id)
   std::int64_t max_ke_id = -1;
   Vec3 max_ke_v = Vec3::Zero();
@@ -84,14 +86,16 @@ void scan_particles(const ParticleStore& ps, const Walls& walls, bool with_force
 /// The six walls: finite positions and velocities, lower wall below the upper one. Walls are
 /// replicated: call on one rank only (rank 0) so the count is not multiplied.
 void scan_walls(const Walls& walls, HealthReport& r);
-/// Overlaps above max_frac of the smaller radius: listed pairs whose lower-id particle is owned
-/// (each pair once over all ranks) and the owned particles' wall contacts. Needs ghost positions
-/// current (after the forward copy). max_frac <= 0: off.
-void scan_overlaps(const ParticleStore& ps, const PairList& pairs, const WallContactList& wl, const Walls& walls,
+/// Contacts: the listed pairs whose lower-id particle is owned (each pair once over all ranks) and
+/// the owned particles' wall contacts. Overlaps above max_frac of the smaller radius (max_frac <= 0:
+/// off) and the elastic energy 1/2 |Fn| g of the active ones (Fn of the last contact-kernel call).
+/// Needs the ghost positions current (after the forward copy) and the kernels of the step done.
+void scan_contacts(const ParticleStore& ps, const PairList& pairs, const WallContactList& wl, const Walls& walls,
                    double max_frac, HealthReport& r);
 
 /// Kinetic-energy blow-up rule (the same on every rank, from exact sums). Returns the diagnosis
-/// line or "" when fine. `reference` is the KE of the previous check (< 0: none yet).
+/// line or "" when fine. `reference`: the larger of the kinetic and the elastic energy at the
+/// previous check (< 0: none yet).
 std::string kinetic_energy_fault(const HealthSettings& s, double ke, double mass, double reference);
 
 /// A servo that must reach its target within a step budget (faults.servo_tol,
