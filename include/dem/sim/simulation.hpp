@@ -2,7 +2,7 @@
 /// The Simulation owns the parts and advances them. step() reads as the list of named stages of
 /// one time step (ARCHITECTURE principle 2):
 ///
-///   rebuild_or_forward → [check_health] → pair_contacts → wall_contacts → [measure] → [observe]
+///   rebuild_or_forward → pair_contacts → wall_contacts → [check_health] → [measure] → [observe]
 ///   → damp_and_integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast)
 ///   → move_walls
 ///
@@ -110,7 +110,7 @@ class Simulation {
   bool run(Controller& ctrl, long max_steps);
 
   /// The health stage (issue 9, dem/sim/health.hpp). Collective. `full`: also the overlaps (needs
-  /// the ghost positions current, i.e. right after rebuild_or_forward) and the update of the
+  /// the ghost positions current and the contact forces of the step) and the update of the
   /// kinetic-energy reference; otherwise the owned particles and the walls only (before a rebuild,
   /// before a checkpoint). On a fault, throws FaultError on every rank with the diagnosis.
   void check_health(bool full);
