@@ -28,7 +28,7 @@ function(dem_fuzz_settings t)
   target_include_directories(${t} SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
   target_compile_definitions(${t} PRIVATE EIGEN_DONT_PARALLELIZE ${HDF5_C_DEFINITIONS})
   target_compile_options(${t} PRIVATE ${DEM_FUZZ_FLAGS})
-  target_link_libraries(${t} PRIVATE toml11::toml11 Eigen3::Eigen)
+  target_link_libraries(${t} PRIVATE toml11::toml11 Eigen3::Eigen MPI::MPI_C)
 endfunction()
 
 # dem_fuzz_target(<name> RUNS <n> SOURCES <src/...cpp>... [LIBS hdf5])
