@@ -1,5 +1,5 @@
 # Thin drivers: each main() parses arguments and calls the library.
-foreach(d dem_triaxial dem_bench dem_crosscheck)
+foreach(d dem_triaxial dem_bench dem_crosscheck dem_calibrate)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${d}.cpp)
     add_executable(${d} ${d}.cpp)
     target_link_libraries(${d} PRIVATE dem_core)

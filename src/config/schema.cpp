@@ -173,6 +173,18 @@ std::vector<ConfigKey> build_schema() {
                    "rubber-sand friction during isotropic compression. Decision: PFC's inheritance takes the smaller of the two "
                    "balls' values (0.01 vs 1.5)"));
   s.push_back(real("isotropic.mu_rr", 1.5, 0, 10, "rubber-rubber friction during isotropic compression (paper §2.2: 1.5)"));
+  // Rolling friction during isotropic compression. Decision: the paper is silent; -1 keeps Table 2's
+  // contact.<type>.mu_r (the behaviour before these keys existed). The calibration (issue 7) fixes them so
+  // that the preparation, and hence the density it reaches, does not move with the calibrated mu_r.
+  for (const char* t : {"ss", "rs", "rr"}) {
+    s.push_back(real(std::string("isotropic.mu_r_") + t, -1.0, -1.0, 10,
+                     std::string(t) + " rolling friction during isotropic compression; -1 = contact." + t +
+                         ".mu_r (Table 2)"));
+    s.back().check = [](const ConfigValue& v) -> std::string {
+      const double x = std::get<double>(v);
+      return (x == -1.0 || x >= 0.0) ? "" : "must be -1 (Table 2 value) or >= 0";
+    };
+  }
   s.push_back(real("isotropic.stress_tol", 0.005, 0, 1, "done when every axis is within this fraction of sigma0 (SPEC §5.3)", true));
   s.push_back(real("isotropic.unbalanced_tol", 1.0e-4, 0, 1,
                    "and mean unbalanced force / mean contact force below this (SPEC §5.3 Decision)", true));

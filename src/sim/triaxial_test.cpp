@@ -63,6 +63,12 @@ ContactTable stage_table(const Config& cfg, const std::string& stage) {
     t[ContactType::SandSand].mu = cfg.get_real("isotropic.mu_ss");
     t[ContactType::RubberSand].mu = cfg.get_real("isotropic.mu_rs");
     t[ContactType::RubberRubber].mu = cfg.get_real("isotropic.mu_rr");
+    const ContactType types[3] = {ContactType::SandSand, ContactType::RubberSand, ContactType::RubberRubber};
+    const char* names[3] = {"isotropic.mu_r_ss", "isotropic.mu_r_rs", "isotropic.mu_r_rr"};
+    for (int c = 0; c < 3; ++c) {
+      const double mu_r = cfg.get_real(names[c]);
+      if (mu_r >= 0.0) t[types[c]].mu_r = mu_r;  // -1: keep Table 2's value
+    }
   }
   return t;
 }
@@ -183,6 +189,7 @@ void TriaxialTest::setup_new() {
 
 void TriaxialTest::setup_restart(const std::string& path) {
   CheckpointData d = read_checkpoint(path);
+  if (comm_.is_master()) fs::create_directories(dir_ + "/checkpoints");  // a restart into a new output.dir
   SimSettings s;
   s.skin = cfg_.get_real("neighbor.skin_rel") * d50_;
   s.local_damping = cfg_.get_real("integration.local_damping");
@@ -201,6 +208,12 @@ void TriaxialTest::setup_restart(const std::string& path) {
   n_particles_ = static_cast<long>(d.particles.size());
   for (const auto& p : d.particles) solid_volume_full_ += 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius0, 3);
   sim_->initialize(d.particles, w, d.meta.growth);
+  if (opt_.restart_new_parameters) {
+    // the state of the checkpoint under this config's parameters: the time step follows them (SPEC §3)
+    const double dt_fixed = cfg_.get_real("integration.dt_fixed");
+    sim_->set_dt(dt_fixed > 0 ? dt_fixed
+                              : stable_time_step(comm_, sim_->particles(), s.table, cfg_.get_real("integration.dt_safety")));
+  }
   sim_->install_history(d.pairs, d.walls);
   sim_->set_clock(d.meta.step, d.meta.time);
   series_ = d.series;
@@ -396,6 +409,7 @@ void TriaxialTest::write_checkpoint_now() {
   std::snprintf(name, sizeof name, "ckpt_%012ld.h5", m.step);
   const std::string path = dir_ + "/checkpoints/" + name;
   write_checkpoint(*sim_, m, series_, path);
+  last_ckpt_ = path;
   if (comm_.is_master()) {
     // keep the newest checkpoint.keep files
     std::vector<std::string> c;
@@ -455,7 +469,10 @@ int TriaxialTest::run() {
         if (stage_name_ == "rearrange") {
           sim_->set_growth(1.0);
           sim_->zero_velocities();
-          if (opt_.stop_after == "rearrange") break;
+          if (opt_.stop_after == "rearrange") {
+            if (opt_.checkpoint_at_stop) write_checkpoint_now();
+            break;
+          }
           enter_stage("isotropic");
         } else if (stage_name_ == "isotropic") {
           if (comm_.is_master() && !opt_.quiet && series_.rows() > 0) {
@@ -467,7 +484,10 @@ int TriaxialTest::run() {
                         series_.column("unbalanced_ratio").back());
             std::fflush(stdout);
           }
-          if (opt_.stop_after == "isotropic") break;
+          if (opt_.stop_after == "isotropic") {
+            if (opt_.checkpoint_at_stop) write_checkpoint_now();
+            break;
+          }
           enter_stage("shear");
         } else {
           break;

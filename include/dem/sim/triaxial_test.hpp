@@ -27,6 +27,14 @@ struct RunOptions {
   bool quiet = false;           ///< no progress line
   std::string stop_after;       ///< "", "rearrange" or "isotropic": end the run after that stage
   long halt_after_steps = -1;   ///< checkpoint and stop after this many steps (tests)
+  /// With stop_after: write a checkpoint of the state at the stop (last_checkpoint() names it).
+  /// The calibration caches the rearranged sample this way (issue 7).
+  bool checkpoint_at_stop = false;
+  /// With restart: continue the checkpoint's STATE (particles, contacts, walls, stage) under the
+  /// PARAMETERS of the given Config (contact table, effects, stage settings) and the SPEC §3 time
+  /// step recomputed from them (or integration.dt_fixed). The calibration starts every trial
+  /// parameter set from one cached rearranged sample this way (issue 7).
+  bool restart_new_parameters = false;
 };
 
 /// Exit codes of the run.
@@ -44,6 +52,8 @@ class TriaxialTest {
   const Config& config() const { return cfg_; }
   std::string output_dir() const { return dir_; }
   const std::string& stage() const { return stage_name_; }
+  /// The checkpoint written by the run (checkpoint_at_stop or a halt), "" when none; rank 0.
+  const std::string& last_checkpoint() const { return last_ckpt_; }
 
  private:
   void setup_new();
@@ -76,6 +86,7 @@ class TriaxialTest {
   // progress / checkpoint timing (rank 0)
   double t_start_ = 0, t_stage_start_ = 0, t_last_progress_ = 0, t_last_ckpt_ = 0, t_last_results_ = 0;
   long step_at_start_ = 0;
+  std::string last_ckpt_;
 };
 
 }  // namespace dem

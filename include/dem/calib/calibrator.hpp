@@ -1,0 +1,35 @@
+#pragma once
+/// Bounded derivative-free minimisation for the calibration (issue 7 item 2): NLopt's BOBYQA
+/// (Powell 2009) in normalised coordinates u in [0, 1]^n, x = lo + u (hi - lo), or
+/// x = lo (hi/lo)^u for log-scale parameters (moduli). The objective is collective (it runs
+/// simulations on every rank); BOBYQA is deterministic, so every rank follows the same path.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dem/calib/calib_config.hpp"
+
+namespace dem::calib {
+
+struct ParamSpace {
+  std::vector<FreeParam> p;
+  std::size_t size() const { return p.size(); }
+  std::vector<double> to_u(const std::vector<double>& x) const;
+  std::vector<double> to_x(const std::vector<double>& u) const;
+};
+
+struct OptResult {
+  std::vector<double> x;   ///< best point (parameter units)
+  double J = 0;            ///< objective there
+  int evals = 0;
+  std::string status;
+  std::vector<std::vector<double>> trace_x;  ///< every evaluated point
+  std::vector<double> trace_J;
+};
+
+/// Minimise f over the box of `space`, starting at x0, with at most maxeval evaluations; rho_begin
+/// and rho_end are BOBYQA's first and last trust radii in normalised coordinates.
+OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
+                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end);
+
+}  // namespace dem::calib

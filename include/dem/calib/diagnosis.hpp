@@ -1,0 +1,63 @@
+#pragma once
+/// Residual diagnosis (issue 7 item 3): which candidate effect explains the residual of the
+/// calibrated base model beyond what refitting the base parameters can, and does it beat the noise.
+///
+/// Everything works on the stacked residual vector r (objective.hpp: |r|^2 = J^2), WHITENED by the
+/// noise: the seed scatter of the calibrated model (extra sample seeds at the optimum) gives a
+/// standard deviation per block (test x quantity), and its lag-1 autocorrelation along the grid an
+/// effective number of independent points n_eff (AR(1): n (1 - rho)/(1 + rho) per block).
+///
+/// Screening of effect e (linearised): with J_b the finite-difference Jacobian of r with respect to
+/// the base parameters and s_e = dr/d(theta_e) at theta_e = off, project both r0 and s_e onto the
+/// complement of span(J_b) (P = I - J_b J_b^+) and take the best step along P s_e within the
+/// effect's bounds:
+///     delta_e = clip(-(P s_e . P r0) / |P s_e|^2),   gain = |P r0|^2 - |P r0 + delta_e P s_e|^2
+/// (a switch is screened at delta_e = 1). In noise units Delta chi^2 = gain n_eff / n, and the
+/// criterion subtracts the parameter penalty: AIC 2 k, BIC k ln n_eff. A confirming solver run at
+/// the Gauss-Newton point (theta_b + delta_b, theta_e + delta_e) then measures the real gain.
+#include <string>
+#include <vector>
+
+namespace dem::calib {
+
+/// Noise of the stacked residual (of the mean over K seeds).
+struct NoiseModel {
+  std::vector<double> sd;   ///< per element
+  std::vector<double> block_sd;  ///< per block (one seed)
+  std::vector<double> block_rho; ///< lag-1 autocorrelation per block
+  double n_eff = 1;         ///< effective number of independent elements
+  int n = 0;
+  int n_seeds = 0;          ///< seeds the scatter was measured with
+  /// The stacked norm^2 the noise alone gives: sum sd^2 (what J^2 would be for a perfect model).
+  double noise_ssr() const;
+};
+
+/// per_seed[s] = stacked residual of seed s (single-seed simulations); blocks from stacked_blocks();
+/// k_mean = number of seeds the residual being judged averages over.
+NoiseModel estimate_noise(const std::vector<std::vector<double>>& per_seed, const std::vector<int>& blocks,
+                          int k_mean);
+
+struct ScreenResult {
+  double gain = 0;           ///< whitened SSR reduction (linearised)
+  double base_ssr = 0;       ///< |P r0|^2 (whitened): what a base refit leaves
+  double frac_explained = 0; ///< gain / base_ssr
+  double delta_e = 0;        ///< step of the effect parameter
+  std::vector<double> delta_b;  ///< accompanying base step (normalised coordinates)
+  double dchi2 = 0;          ///< gain n_eff / n
+  double penalised = 0;      ///< dchi2 - penalty
+  bool wrong_sign = false;   ///< the residual asks for the effect with the sign it cannot have
+};
+
+/// r0: stacked residual; Jb: columns = d r / d u_j (normalised base coordinates); s: d r / d theta_e;
+/// [lo, hi] = allowed range of delta_e; discrete: evaluate at delta_e = hi (a switch);
+/// k = parameters the effect adds; criterion "aic" | "bic".
+ScreenResult screen_effect(const std::vector<double>& r0, const std::vector<std::vector<double>>& Jb,
+                           const std::vector<double>& s, double lo, double hi, bool discrete, const NoiseModel& noise,
+                           int k, const std::string& criterion);
+
+/// Whitened SSR, |r / sd|^2.
+double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise);
+/// Parameter penalty of the criterion.
+double penalty(int k, const NoiseModel& noise, const std::string& criterion);
+
+}  // namespace dem::calib

@@ -1,0 +1,68 @@
+#pragma once
+/// The effect registry of the closed loop (issue 7, SPEC §8): each candidate physical effect the
+/// base model may lack is a model extension with its own parameter(s), off by default. The law
+/// itself lives in contact/contact_law.hpp (tests/verification/test_effects.cpp checks each one's
+/// physics); here each effect says how its parameters map onto solver config keys, their bounds,
+/// the "off" value and the finite-difference probe the diagnosis uses.
+///
+/// Parameters are expressed in units that keep their meaning while the base parameters move:
+///   hertz       switch (0/1); E_sand (E_rubber) MATCHED so that the Hertz tangent stiffness at the
+///               reference contact force equals the linear kn of contact.ss.E_star (rr.E_star):
+///               the base stiffness parameter keeps its meaning, Hertz adds the pressure dependence
+///   platen      mu_w = effects.platen.mu on the x walls (lab end restraint)
+///   viscous     beta = contact.<ss|rs|rr>.beta_n = beta_s (dashpots c = 2 beta sqrt(m* k))
+///   stiffening  s = relative rise of the rubber contact stiffness at the reference overlap,
+///               effects.stiffening.c = s / (g_ref/Rbar)^m (m = effects.stiffening.m)
+///   cohesion    f = Fc / (sigma_ref d50^2): effects.cohesion.F = f sigma_ref d50^2 [N]
+#include <string>
+#include <vector>
+
+#include "dem/config/config.hpp"
+
+namespace dem::calib {
+
+/// Scales the effects' parameters are expressed in.
+struct EffectContext {
+  double sigma_ref_kPa = 100;  ///< reference confining stress (median of the calibration tests)
+  bool has_rubber = false;     ///< any test with rubber
+  bool has_shear = true;       ///< any shear test (platen friction only acts there)
+};
+
+struct EffectParam {
+  std::string name;   ///< e.g. "platen.mu" (what the report shows)
+  double lo = 0, hi = 1;
+  double off = 0;     ///< value with the effect off (the base model)
+  double probe = 0.1; ///< finite-difference value of the screening
+  bool discrete = false;  ///< a switch (0/1): screened, not optimised
+  std::string unit;
+};
+
+struct Effect {
+  std::string name;    ///< registry name (config: diagnosis.candidates)
+  std::string title;   ///< human name
+  std::string physics; ///< the law, with its source
+  std::vector<EffectParam> params;
+  /// Whether the effect can act on this data (stiffening needs rubber, platen friction shear tests).
+  bool applicable(const EffectContext& c) const;
+  /// Set the effect's config keys for parameter values `v` (same order as params). Reads the base
+  /// parameters already in cfg (Hertz matching, stiffening reference overlap): apply LAST.
+  void apply(Config& cfg, const std::vector<double>& v, const EffectContext& c) const;
+  /// The solver config keys this effect writes (for the report).
+  std::vector<std::string> keys() const;
+};
+
+/// Every registered effect, in a fixed order.
+const std::vector<Effect>& effect_registry();
+/// The effect called `name`; InputError listing the valid names otherwise.
+const Effect& find_effect(const std::string& name);
+
+// ---- the scale relations (unit-tested)
+
+/// Reference normal contact force of a particle of diameter d [m] under sigma [Pa]: F = sigma d^2.
+inline double reference_force(double sigma_Pa, double d) { return sigma_Pa * d * d; }
+/// Hertz effective modulus E_eff whose tangent stiffness (6 E_eff^2 Rbar F)^(1/3) at force F equals kn.
+double hertz_matched_E_eff(double kn, double R_eff, double F);
+/// Linear kn of two equal spheres of radius R with modulus E* (SPEC §2: E* pi R^2 / 2R).
+double linear_kn_equal(double E_star, double R);
+
+}  // namespace dem::calib

@@ -1,0 +1,103 @@
+#include "dem/calib/calibrator.hpp"
+
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+#include "dem/core/error.hpp"
+
+namespace dem::calib {
+
+std::vector<double> ParamSpace::to_u(const std::vector<double>& x) const {
+  std::vector<double> u(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double xi = std::clamp(x[i], p[i].lo, p[i].hi);
+    u[i] = p[i].log ? std::log(xi / p[i].lo) / std::log(p[i].hi / p[i].lo) : (xi - p[i].lo) / (p[i].hi - p[i].lo);
+  }
+  return u;
+}
+
+std::vector<double> ParamSpace::to_x(const std::vector<double>& u) const {
+  std::vector<double> x(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double ui = std::clamp(u[i], 0.0, 1.0);
+    x[i] = p[i].log ? p[i].lo * std::pow(p[i].hi / p[i].lo, ui) : p[i].lo + ui * (p[i].hi - p[i].lo);
+  }
+  return x;
+}
+
+namespace {
+struct Ctx {
+  const std::function<double(const std::vector<double>&)>* f;
+  const ParamSpace* s;
+  OptResult* r;
+  int maxeval;
+  std::exception_ptr error;  ///< an exception of the objective, re-thrown after NLopt returns
+};
+double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
+  Ctx& c = *static_cast<Ctx*>(d);
+  const std::vector<double> x = c.s->to_x(u);
+  double J = 0;
+  try {
+    J = (*c.f)(x);
+  } catch (...) {
+    c.error = std::current_exception();
+    throw nlopt::forced_stop();
+  }
+  c.r->trace_x.push_back(x);
+  c.r->trace_J.push_back(J);
+  if (c.r->evals == 0 || J < c.r->J) {
+    c.r->J = J;
+    c.r->x = x;
+  }
+  ++c.r->evals;
+  if (c.r->evals >= c.maxeval) throw nlopt::forced_stop();
+  return std::isfinite(J) ? J : 1e30;
+}
+}  // namespace
+
+OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
+                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end) {
+  OptResult r;
+  const std::size_t n = space.size();
+  if (n == 0) {
+    r.x = {};
+    r.J = f({});
+    r.evals = 1;
+    r.trace_x.push_back({});
+    r.trace_J.push_back(r.J);
+    r.status = "no free parameters";
+    return r;
+  }
+  std::vector<double> u = space.to_u(x0);
+  // BOBYQA needs the start at least rho_begin inside the box for its first interpolation set
+  const double rb = std::min(rho_begin, 0.49);
+  nlopt::opt o(nlopt::LN_BOBYQA, static_cast<unsigned>(n));
+  o.set_lower_bounds(std::vector<double>(n, 0.0));
+  o.set_upper_bounds(std::vector<double>(n, 1.0));
+  Ctx c{&f, &space, &r, maxeval, nullptr};
+  o.set_min_objective(trampoline, &c);
+  o.set_initial_step(rb);
+  o.set_xtol_abs(rho_end);
+  o.set_maxeval(maxeval + 1);  // our own counter stops it first (forced_stop) so the last point counts
+  double fval = 0;
+  try {
+    const nlopt::result res = o.optimize(u, fval);
+    r.status = res == nlopt::XTOL_REACHED ? "converged (trust radius reached rho_end)" : "stopped (code " + std::to_string(static_cast<int>(res)) + ")";
+  } catch (const nlopt::forced_stop&) {
+    r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
+  } catch (const nlopt::roundoff_limited&) {
+    r.status = "stopped: roundoff limited";
+  } catch (const Error&) {
+    throw;  // a library error inside the objective (bad input) is not an optimiser outcome
+  } catch (const std::exception& e) {
+    r.status = std::string("stopped: ") + e.what();
+  }
+  if (c.error) std::rethrow_exception(c.error);
+  if (r.evals == 0) throw Error("BOBYQA made no evaluation (" + r.status + ")");
+  return r;
+}
+
+}  // namespace dem::calib

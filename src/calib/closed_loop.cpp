@@ -1,0 +1,1217 @@
+// The closed loop with measured data (issue 7): plan -> density mapping -> staged BOBYQA calibration
+// -> diagnosis of the residual against the effect registry -> recalibration with the winner -> report.
+#include "dem/calib/closed_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <numeric>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "dem/calib/calib_config.hpp"
+#include "dem/calib/calibrator.hpp"
+#include "dem/calib/dataset.hpp"
+#include "dem/calib/diagnosis.hpp"
+#include "dem/calib/effects.hpp"
+#include "dem/calib/json.hpp"
+#include "dem/calib/objective.hpp"
+#include "dem/calib/sim_runner.hpp"
+#include "dem/calib/state_map.hpp"
+#include "dem/core/error.hpp"
+#include "dem/particles/sample_generator.hpp"
+
+namespace dem::calib {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string num(double x, int prec = 4) {
+  std::ostringstream o;
+  o << std::setprecision(prec) << x;
+  return o.str();
+}
+std::string fixed(double x, int d = 3) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(d) << x;
+  return o.str();
+}
+
+/// A point of the model: the base free parameters (solver keys) and, optionally, one effect.
+struct Model {
+  std::vector<std::string> keys;
+  std::vector<double> x;
+  const Effect* effect = nullptr;
+  std::vector<double> ev;
+  double get(const std::string& k) const {
+    for (std::size_t i = 0; i < keys.size(); ++i)
+      if (keys[i] == k) return x[i];
+    throw Error("model has no parameter " + k);
+  }
+  void set(const std::string& k, double v) {
+    for (std::size_t i = 0; i < keys.size(); ++i)
+      if (keys[i] == k) {
+        x[i] = v;
+        return;
+      }
+    keys.push_back(k);
+    x.push_back(v);
+  }
+  Json json() const {
+    Json j = Json::object();
+    for (std::size_t i = 0; i < keys.size(); ++i) j[keys[i]] = x[i];
+    if (effect) {
+      Json e = Json::object();
+      for (std::size_t i = 0; i < ev.size(); ++i) e[effect->params[i].name] = ev[i];
+      j["effect:" + effect->name] = e;
+    }
+    return j;
+  }
+};
+
+struct TestInfo {
+  const LabTest* lab = nullptr;
+  TestTarget target;
+  double Dr_lab = 70;
+  bool Dr_default = false;
+  double mu_prep = 0.01;
+  bool clamped = false;
+  bool cal = false, val = false;
+};
+
+struct Resolved {
+  std::string name;
+  std::vector<int> tests;  // indices into tests_
+  std::vector<FreeParam> params;
+};
+
+/// One evaluation: residuals of a set of tests (seed mean and per seed) at one model.
+struct Eval {
+  std::vector<int> tests;
+  std::vector<TestResidual> mean;
+  std::vector<std::vector<TestResidual>> per_seed;  // [seed][test]
+  std::vector<SimResult> store;  // [test * n_seeds + seed]
+  std::size_t n_seeds = 1;
+  double J = 0;
+  const SimResult& sim(std::size_t t, std::size_t s) const { return store[t * n_seeds + s]; }
+};
+
+Json residual_json(const TestInfo& t, const TestResidual& r) {
+  Json j = Json::object();
+  j["test_id"] = t.lab->id;
+  j["err"] = r.err;
+  j["rmse_1"] = r.rmse1;
+  j["rmse_2"] = r.rmse2;
+  j["bias_1"] = r.bias1;
+  j["bias_2"] = r.bias2;
+  j["failed"] = r.failed;
+  if (r.failed) j["error"] = r.error;
+  return j;
+}
+
+/// Shared machinery of the loop and the synthesizer.
+class Core {
+ public:
+  Core(const Comm& world, CalibConfig cc, bool verbose) : world_(world), cc_(std::move(cc)), verbose_(verbose) {
+    base_ = cc_.base_solver_config();
+  }
+
+  void log(const std::string& s) const {
+    if (world_.is_master() && verbose_) {
+      std::printf("[calib] %s\n", s.c_str());
+      std::fflush(stdout);
+    }
+  }
+
+  /// The solver config of one simulation of test t at model m and seed.
+  SimRequest request(const TestInfo& t, const Model& m, long seed, const std::string& tag) const {
+    SimRequest r;
+    Config c = base_;
+    c.set("sample.seed", seed);
+    c.set("sample.rubber_content_pct", t.lab->rubber_pct);
+    const double mu = t.mu_prep;
+    c.set("isotropic.mu_ss", mu);
+    c.set("isotropic.mu_rs", mu);
+    for (const char* k : {"isotropic.mu_r_ss", "isotropic.mu_r_rs", "isotropic.mu_r_rr"}) c.set(k, cc_.mu_r_prep);
+    if (t.target.shear) {
+      r.kind = SimKind::Shear;
+      c.set("isotropic.sigma0_kPa", t.lab->sigma3_kPa);
+      c.set("shear.b", t.lab->b);
+      c.set("shear.eps1_end_pct", t.target.grid.back() + 0.05);
+    } else {
+      r.kind = SimKind::Iso;
+      c.set("isotropic.sigma0_kPa", t.target.grid.front());
+      r.p_levels_kPa.assign(t.target.grid.begin() + 1, t.target.grid.end());
+    }
+    c.set("shear.snapshot_strains_pct", std::vector<double>{});
+    for (std::size_t i = 0; i < m.keys.size(); ++i) c.set(m.keys[i], m.x[i]);
+    if (m.effect) m.effect->apply(c, m.ev, ectx_);
+    c.validate();
+    r.cfg = c;
+    r.label = t.lab->id + " s" + std::to_string(seed) + (tag.empty() ? "" : " " + tag);
+    return r;
+  }
+
+  /// A preparation-only request (density table).
+  SimRequest prep_request(double rc, double sigma, double mu, long seed, const Model& m) const {
+    TestInfo t;
+    static LabTest dummy;
+    dummy.id = "prep";
+    dummy.rubber_pct = rc;
+    dummy.sigma3_kPa = sigma;
+    dummy.type = TestType::ISO;
+    t.lab = &dummy;
+    t.target.shear = false;
+    t.target.grid = {sigma};
+    t.mu_prep = mu;
+    SimRequest r = request(t, m, seed, "");
+    r.p_levels_kPa.clear();
+    r.label = "prep RC " + num(rc, 3) + " mu " + num(mu, 3) + " s" + std::to_string(seed);
+    return r;
+  }
+
+  /// Measure the density tables (one per rubber content) at model m. Collective.
+  std::map<double, DensityTable> density_tables(SimRunner& run, const std::set<double>& rcs, double sigma,
+                                                const Model& m) const {
+    std::vector<SimRequest> rq;
+    for (double rc : rcs)
+      for (double mu : cc_.mu_prep)
+        for (long s : cc_.mapping_seeds) rq.push_back(prep_request(rc, sigma, mu, s, m));
+    log("density mapping: " + std::to_string(rq.size()) + " preparation runs at sigma_ref = " + num(sigma) + " kPa");
+    const std::vector<SimResult> res = run.run(rq);
+    std::map<double, DensityTable> out;
+    std::size_t k = 0;
+    for (double rc : rcs) {
+      std::vector<double> e;
+      for (std::size_t i = 0; i < cc_.mu_prep.size(); ++i) {
+        double s = 0;
+        int n = 0;
+        for (std::size_t j = 0; j < cc_.mapping_seeds.size(); ++j, ++k) {
+          if (!res[k].ok) throw NumericalError("density mapping run failed (" + rq[k].label + "): " + res[k].error);
+          s += res[k].e_iso;
+          ++n;
+        }
+        e.push_back(s / n);
+      }
+      out[rc] = DensityTable::from_measurements(rc, sigma, cc_.mu_prep, e);
+    }
+    return out;
+  }
+
+  /// Evaluate several models on a set of tests and seeds in ONE batch. Collective.
+  std::vector<Eval> evaluate(SimRunner& run, const std::vector<TestInfo>& tests, const std::vector<Model>& models,
+                             const std::vector<int>& which, const std::vector<long>& seeds, const std::string& tag) const {
+    std::vector<SimRequest> rq;
+    for (std::size_t mi = 0; mi < models.size(); ++mi)
+      for (int t : which)
+        for (long s : seeds) rq.push_back(request(tests[t], models[mi], s, tag + (models.size() > 1 ? "#" + std::to_string(mi) : "")));
+    std::vector<SimResult> res = run.run(rq);
+    std::vector<Eval> out(models.size());
+    std::size_t k = 0;
+    for (std::size_t mi = 0; mi < models.size(); ++mi) {
+      Eval& ev = out[mi];
+      ev.tests = which;
+      ev.store.assign(res.begin() + static_cast<long>(k), res.begin() + static_cast<long>(k + which.size() * seeds.size()));
+      k += which.size() * seeds.size();
+      ev.n_seeds = seeds.size();
+      ev.per_seed.assign(seeds.size(), {});
+      for (std::size_t ti = 0; ti < which.size(); ++ti) {
+        std::vector<const SimResult*> ptr;
+        for (std::size_t si = 0; si < seeds.size(); ++si) ptr.push_back(&ev.sim(ti, si));
+        ev.mean.push_back(residual(tests[which[ti]].target, ptr, scales_, cc_));
+        for (std::size_t si = 0; si < seeds.size(); ++si)
+          ev.per_seed[si].push_back(residual(tests[which[ti]].target, {ptr[si]}, scales_, cc_));
+      }
+      ev.J = objective(ev.mean);
+    }
+    return out;
+  }
+
+  const Comm& world_;
+  CalibConfig cc_;
+  bool verbose_;
+  Config base_;
+  EffectContext ectx_;
+  Scales scales_;
+};
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+  return s;
+}
+
+bool near(double a, double b, double rel) { return std::fabs(a - b) <= rel * std::max(std::fabs(a), std::fabs(b)) + 1e-12; }
+
+class Loop : public Core {
+ public:
+  Loop(const Comm& world, const LoopOptions& o, CalibConfig cc) : Core(world, std::move(cc), o.verbose), o_(o) {
+    const Config& b = base_;
+    ds_ = read_dataset(o_.data, o_.manifest, DensityPair{b.get_real("sample.density_sand"), b.get_real("sample.density_rubber")});
+    plan();
+  }
+
+  int run();
+
+ private:
+  void plan();
+  std::vector<int> indices(bool cal) const {
+    std::vector<int> v;
+    for (std::size_t i = 0; i < tests_.size(); ++i)
+      if (cal ? tests_[i].cal : tests_[i].val) v.push_back(static_cast<int>(i));
+    return v;
+  }
+  Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, Json& trace);
+  Json structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const;
+  void write_report(const std::string& dir, const Json& rep, const std::string& md) const;
+
+  LoopOptions o_;
+  Dataset ds_;
+  std::vector<TestInfo> tests_;
+  std::vector<std::string> notes_;
+  std::vector<Resolved> stages_;
+  std::vector<FreeParam> base_params_;
+  std::vector<const Effect*> candidates_;
+  std::vector<std::string> not_applicable_;
+  double sigma_ref_ = 100;
+};
+
+void Loop::plan() {
+  const CalibConfig& c = cc_;
+  std::set<std::string> skip(c.skip_tests.begin(), c.skip_tests.end());
+  for (const auto& id : c.skip_tests) ds_.test(id);  // unknown ids are errors
+  for (const auto& id : c.calibrate_tests) ds_.test(id);
+  for (const auto& id : c.validate_tests) ds_.test(id);
+  for (const auto& lt : ds_.tests) {
+    if (skip.count(lt.id)) {
+      notes_.push_back("test " + lt.id + " skipped ([data] skip)");
+      continue;
+    }
+    if (lt.rubber_pct >= 99.5) {
+      notes_.push_back("test " + lt.id + " skipped: " + num(lt.rubber_pct) +
+                       " % rubber by mass; the sample generator needs some sand (sample.rubber_content_pct < 100)");
+      continue;
+    }
+    TestInfo ti;
+    ti.lab = &lt;
+    ti.target = make_target(lt, c);
+    if (auto dr = ds_.relative_density_pct(lt)) {
+      ti.Dr_lab = *dr;
+    } else {
+      ti.Dr_lab = c.default_Dr_pct;
+      ti.Dr_default = true;
+      notes_.push_back("test " + lt.id + ": no Dr0_pct and no e_max/e_min; mapped at mapping.default_Dr_pct = " +
+                       num(c.default_Dr_pct) + " %");
+    }
+    if (lt.type == TestType::TE)
+      notes_.push_back("test " + lt.id + " (TE): run as constant b = 1 (sigma2 = sigma1, the extension stress state) "
+                       "with compression of the x platens");
+    tests_.push_back(ti);
+  }
+  if (tests_.empty()) throw InputError("no usable test in " + ds_.folder);
+  // calibration / validation split
+  bool any_role = false;
+  for (const auto& t : tests_) any_role |= !t.lab->role.empty();
+  if (!c.calibrate_tests.empty()) {
+    for (auto& t : tests_)
+      t.cal = std::find(c.calibrate_tests.begin(), c.calibrate_tests.end(), t.lab->id) != c.calibrate_tests.end();
+  } else if (any_role) {
+    for (auto& t : tests_) t.cal = t.lab->role == "calibrate";
+  } else {
+    std::vector<double> s3;
+    if (!c.calibrate_sigma3_kPa.empty()) {
+      s3 = c.calibrate_sigma3_kPa;
+    } else {
+      std::vector<double> all;
+      for (const auto& t : tests_) all.push_back(t.lab->sigma3_kPa);
+      std::sort(all.begin(), all.end());
+      s3 = {all[all.size() / 2]};
+    }
+    for (auto& t : tests_)
+      for (double s : s3) t.cal |= near(t.lab->sigma3_kPa, s, 0.02);
+  }
+  for (auto& t : tests_) {
+    if (!c.validate_tests.empty())
+      t.val = std::find(c.validate_tests.begin(), c.validate_tests.end(), t.lab->id) != c.validate_tests.end();
+    else if (any_role && c.calibrate_tests.empty())
+      t.val = t.lab->role == "validate";
+    else
+      t.val = !t.cal;
+    if (t.cal && t.val) throw InputError("test " + t.lab->id + " is both a calibration and a validation test");
+  }
+  const std::vector<int> cal = indices(true);
+  if (cal.empty()) throw InputError("no calibration test selected (check [data] calibrate / calibrate_sigma3_kPa)");
+  std::vector<TestTarget> ct;
+  std::vector<double> s3;
+  bool has_shear = false, has_rubber = false;
+  for (int i : cal) {
+    ct.push_back(tests_[i].target);
+    s3.push_back(tests_[i].lab->sigma3_kPa);
+  }
+  for (const auto& t : tests_) {
+    has_shear |= t.target.shear;
+    has_rubber |= t.lab->rubber_pct > 0;
+  }
+  std::sort(s3.begin(), s3.end());
+  sigma_ref_ = s3[s3.size() / 2];
+  scales_ = make_scales(ct);
+  ectx_.sigma_ref_kPa = sigma_ref_;
+  ectx_.has_rubber = has_rubber;
+  ectx_.has_shear = has_shear;
+  for (long s : c.noise_seeds)
+    if (std::find(c.seeds.begin(), c.seeds.end(), s) != c.seeds.end())
+      throw InputError("diagnosis.noise_seeds must differ from calibration.seeds (seed " + std::to_string(s) + ")");
+
+  // stages and free parameters
+  auto param_for = [&](const std::string& key) {
+    for (const auto& p : c.params)
+      if (p.key == key) {
+        FreeParam q = p;
+        if (!q.x0) q.x0 = std::clamp(base_.get_real(key), q.lo, q.hi);
+        return q;
+      }
+    base_.get_real(key);  // unknown key -> InputError naming it
+    return default_param(key, base_.get_real(key));
+  };
+  auto cal_with_rc = [&](double rc) {
+    std::vector<int> v;
+    for (int i : cal)
+      if (std::fabs(tests_[i].lab->rubber_pct - rc) <= 0.5) v.push_back(i);
+    return v;
+  };
+  auto type_params = [&](const std::string& t, bool shear) {
+    std::vector<FreeParam> v = {param_for("contact." + t + ".E_star")};
+    if (shear) {
+      v.push_back(param_for("contact." + t + ".mu"));
+      v.push_back(param_for("contact." + t + ".mu_r"));
+    }
+    return v;
+  };
+  bool cal_shear = false;
+  for (int i : cal) cal_shear |= tests_[i].target.shear;
+  if (!c.stages.empty()) {
+    for (const auto& st : c.stages) {
+      Resolved r;
+      r.name = st.name;
+      if (!st.tests.empty()) {
+        for (const auto& id : st.tests) {
+          bool found = false;
+          for (std::size_t i = 0; i < tests_.size(); ++i)
+            if (tests_[i].lab->id == id) {
+              if (!tests_[i].cal) throw InputError("stage '" + st.name + "': test " + id + " is not a calibration test");
+              r.tests.push_back(static_cast<int>(i));
+              found = true;
+            }
+          if (!found) throw InputError("stage '" + st.name + "': no usable test " + id);
+        }
+      } else if (!st.rubber_pct.empty()) {
+        for (double rc : st.rubber_pct)
+          for (int i : cal_with_rc(rc)) r.tests.push_back(i);
+      } else {
+        r.tests = cal;
+      }
+      if (r.tests.empty()) throw InputError("stage '" + st.name + "' selects no calibration test");
+      for (const auto& k : st.params) r.params.push_back(param_for(k));
+      stages_.push_back(r);
+    }
+  } else if (!c.params.empty() || !has_rubber) {
+    Resolved r;
+    r.name = has_rubber ? "all" : "sand-sand";
+    r.tests = cal;
+    if (!c.params.empty())
+      for (const auto& p : c.params) r.params.push_back(param_for(p.key));
+    else
+      r.params = type_params("ss", cal_shear);
+    stages_.push_back(r);
+  } else {
+    // the paper's staged strategy: sand-sand on pure sand, rubber-sand on the lower, rubber-rubber on the higher RC
+    std::set<double> rcs;
+    for (int i : cal) rcs.insert(std::round(tests_[i].lab->rubber_pct * 100) / 100);
+    std::vector<double> nz;
+    for (double rc : rcs)
+      if (rc > 0.5) nz.push_back(rc);
+    if (rcs.count(0.0) || *rcs.begin() <= 0.5) stages_.push_back({"sand-sand", cal_with_rc(0.0), type_params("ss", cal_shear)});
+    if (!nz.empty()) stages_.push_back({"rubber-sand", cal_with_rc(nz.front()), type_params("rs", cal_shear)});
+    if (nz.size() > 1) stages_.push_back({"rubber-rubber", cal_with_rc(nz.back()), type_params("rr", cal_shear)});
+  }
+  for (const auto& st : stages_)
+    for (const auto& p : st.params) {
+      bool dup = false;
+      for (const auto& q : base_params_) dup |= q.key == p.key;
+      if (!dup) base_params_.push_back(p);
+    }
+  for (const auto& name : c.candidates) {
+    const Effect& e = find_effect(name);
+    if (e.applicable(ectx_))
+      candidates_.push_back(&e);
+    else
+      not_applicable_.push_back(e.name);
+  }
+  // every simulation config must be valid now (e.g. a reduced box too small for rubber)
+  Model m0;
+  for (const auto& p : base_params_) m0.set(p.key, *p.x0);
+  for (const auto& t : tests_) request(t, m0, c.seeds.front(), "");
+}
+
+Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, Json& trace) {
+  Model m = start;
+  for (const auto& st : stages) {
+    ParamSpace sp;
+    sp.p = st.params;
+    std::vector<double> x0;
+    for (const auto& p : sp.p) {
+      if (p.key.rfind("effect:", 0) == 0) {
+        x0.push_back(std::clamp(m.ev.at(std::stoul(p.key.substr(p.key.rfind(':') + 1))), p.lo, p.hi));
+      } else {
+        x0.push_back(std::clamp(m.get(p.key), p.lo, p.hi));
+      }
+    }
+    int it = 0;
+    auto f = [&](const std::vector<double>& x) {
+      Model mm = m;
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        if (sp.p[i].key.rfind("effect:", 0) == 0)
+          mm.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = x[i];
+        else
+          mm.set(sp.p[i].key, x[i]);
+      }
+      const Eval e = std::move(evaluate(run, tests_, {mm}, st.tests, cc_.seeds, st.name + " it" + std::to_string(++it))[0]);
+      std::string xs;
+      for (std::size_t i = 0; i < x.size(); ++i) xs += " " + sp.p[i].key + "=" + num(x[i]);
+      log("stage " + st.name + " eval " + std::to_string(it) + ": J = " + fixed(e.J, 4) + " at" + xs);
+      return e.J;
+    };
+    log("stage " + st.name + ": BOBYQA over " + std::to_string(sp.size()) + " parameter(s) on " +
+        std::to_string(st.tests.size()) + " test(s), at most " + std::to_string(maxeval) + " evaluations");
+    const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, cc_.rho_begin, cc_.rho_end);
+    for (std::size_t i = 0; i < r.x.size(); ++i) {
+      if (sp.p[i].key.rfind("effect:", 0) == 0)
+        m.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = r.x[i];
+      else
+        m.set(sp.p[i].key, r.x[i]);
+    }
+    Json s = Json::object();
+    s["stage"] = st.name;
+    Json ids = Json::array();
+    for (int t : st.tests) ids.push(tests_[t].lab->id);
+    s["tests"] = ids;
+    Json keys = Json::array();
+    for (const auto& p : sp.p) {
+      Json pj = Json::object();
+      pj["key"] = p.key;
+      pj["lo"] = p.lo;
+      pj["hi"] = p.hi;
+      pj["log"] = p.log;
+      keys.push(pj);
+    }
+    s["params"] = keys;
+    s["start"] = x0;
+    s["best"] = r.x;
+    s["J_best"] = r.J;
+    s["evals"] = r.evals;
+    s["status"] = r.status;
+    Json tr = Json::array();
+    for (std::size_t i = 0; i < r.trace_J.size(); ++i) {
+      Json row = Json::object();
+      row["x"] = r.trace_x[i];
+      row["J"] = r.trace_J[i];
+      tr.push(row);
+    }
+    s["trace"] = tr;
+    trace.push(s);
+    log("stage " + st.name + " done: J = " + fixed(r.J, 4) + " after " + std::to_string(r.evals) + " evaluations (" +
+        r.status + ")");
+  }
+  return m;
+}
+
+Json Loop::structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const {
+  Json j = Json::object();
+  // against sigma3, density and rubber content: correlation and slope of the per-test bias
+  struct F {
+    const char* name;
+    std::function<double(const TestInfo&)> f;
+  };
+  const std::vector<F> factors = {{"sigma3_kPa", [](const TestInfo& t) { return t.lab->sigma3_kPa; }},
+                                  {"Dr_pct", [](const TestInfo& t) { return t.Dr_lab; }},
+                                  {"rubber_pct", [](const TestInfo& t) { return t.lab->rubber_pct; }}};
+  for (const auto& fac : factors) {
+    Json fj = Json::object();
+    for (int q = 0; q < 2; ++q) {
+      std::vector<double> xs, ys;
+      for (std::size_t k = 0; k < idx.size(); ++k) {
+        const TestResidual& r = res[k];
+        if (q == 1 && r.r2.empty()) continue;
+        xs.push_back(fac.f(tests_[idx[k]]));
+        ys.push_back(q == 0 ? r.bias1 : r.bias2);
+      }
+      if (xs.size() < 3) continue;
+      const double mx = std::accumulate(xs.begin(), xs.end(), 0.0) / xs.size();
+      const double my = std::accumulate(ys.begin(), ys.end(), 0.0) / ys.size();
+      double sxx = 0, sxy = 0, syy = 0;
+      for (std::size_t k = 0; k < xs.size(); ++k) {
+        sxx += (xs[k] - mx) * (xs[k] - mx);
+        sxy += (xs[k] - mx) * (ys[k] - my);
+        syy += (ys[k] - my) * (ys[k] - my);
+      }
+      if (sxx <= 0) continue;
+      Json e = Json::object();
+      e["slope_per_unit"] = sxy / sxx;
+      e["correlation"] = (syy > 0) ? sxy / std::sqrt(sxx * syy) : 0.0;
+      e["n_tests"] = xs.size();
+      fj[q == 0 ? "bias_1" : "bias_2"] = e;
+    }
+    j[fac.name] = fj;
+  }
+  // against strain (or stress for isotropic tests): mean signed residual in the thirds of each grid
+  Json sj = Json::object();
+  for (int q = 0; q < 2; ++q) {
+    std::vector<double> third(3, 0.0);
+    std::vector<int> cnt(3, 0);
+    for (const auto& r : res) {
+      const auto& v = q == 0 ? r.r1 : r.r2;
+      for (std::size_t k = 0; k < v.size(); ++k) {
+        const int b = std::min(2, static_cast<int>(3 * k / v.size()));
+        third[b] += v[k];
+        ++cnt[b];
+      }
+    }
+    for (int b = 0; b < 3; ++b) third[b] = cnt[b] ? third[b] / cnt[b] : 0.0;
+    sj[q == 0 ? "quantity_1_thirds" : "quantity_2_thirds"] = third;
+  }
+  j["along_the_grid"] = sj;
+  return j;
+}
+
+void Loop::write_report(const std::string& dir, const Json& rep, const std::string& md) const {
+  std::ofstream(dir + "/report.json") << rep.dump();
+  std::ofstream(dir + "/report.md") << md;
+}
+
+int Loop::run() {
+  const double t0 = now_s();
+  const CalibConfig& c = cc_;
+  // ---- the output folder: everything has been read and checked by now
+  std::string err;
+  if (world_.is_master()) {
+    try {
+      if (fs::exists(o_.out) && !fs::is_empty(o_.out) && !o_.overwrite)
+        throw InputError("output folder '" + o_.out + "' is not empty; pass --overwrite or choose another");
+      fs::create_directories(o_.out);
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+  }
+  world_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+  SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
+  log("dataset " + ds_.folder + " (" + std::to_string(ds_.tests.size()) + " tests, fingerprint " + ds_.fingerprint() +
+      "); " + std::to_string(run.n_groups()) + " simulation group(s); cache " + run.cache_dir());
+  for (const auto& n : notes_) log("note: " + n);
+
+  Model m0;
+  for (const auto& p : base_params_) m0.set(p.key, *p.x0);
+  const std::vector<int> cal = indices(true), val = indices(false);
+
+  // ---- 1. lab state -> DEM state
+  std::set<double> rcs;
+  for (const auto& t : tests_) rcs.insert(t.lab->rubber_pct);
+  const std::map<double, DensityTable> tables = density_tables(run, rcs, sigma_ref_, m0);
+  for (auto& t : tests_) {
+    const DensityTable& tb = tables.at(t.lab->rubber_pct);
+    t.mu_prep = tb.mu_for(t.Dr_lab, t.clamped);
+  }
+
+  // ---- 2. calibration of the base model (staged)
+  Json rep = Json::object();
+  Json traces = Json::array();
+  const Model base = calibrate(run, m0, stages_, c.maxeval, traces);
+
+  // ---- 3. evaluation and diagnosis at the calibrated point
+  std::vector<long> all_seeds = c.seeds;
+  all_seeds.insert(all_seeds.end(), c.noise_seeds.begin(), c.noise_seeds.end());
+  ParamSpace sp;
+  sp.p = base_params_;
+  std::vector<double> xb;
+  for (const auto& p : base_params_) xb.push_back(base.get(p.key));
+  const std::vector<double> ub = sp.to_u(xb);
+  std::vector<Model> batch = {base};
+  std::vector<double> fd_h;
+  for (std::size_t j = 0; j < sp.size(); ++j) {
+    std::vector<double> u = ub;
+    const double h = (u[j] + c.fd_rel_step <= 1.0) ? c.fd_rel_step : -c.fd_rel_step;
+    u[j] += h;
+    fd_h.push_back(h);
+    Model mj = base;
+    const std::vector<double> xj = sp.to_x(u);
+    for (std::size_t i = 0; i < xj.size(); ++i) mj.set(sp.p[i].key, xj[i]);
+    batch.push_back(mj);
+  }
+  std::vector<double> probe;
+  for (const Effect* e : candidates_) {
+    Model me = base;
+    me.effect = e;
+    me.ev.clear();
+    for (const auto& p : e->params) me.ev.push_back(p.probe);
+    probe.push_back(e->params[0].probe - e->params[0].off);
+    batch.push_back(me);
+  }
+  log("diagnosis: " + std::to_string(sp.size()) + " base finite differences, " + std::to_string(candidates_.size()) +
+      " effect probes, noise from seeds " + std::to_string(all_seeds.size()));
+  const std::vector<Eval> noise_ev = evaluate(run, tests_, {base}, cal, c.noise_seeds, "noise");
+  const std::vector<Eval> diag = evaluate(run, tests_, batch, cal, c.seeds, "diag");
+  const Eval& E0 = diag[0];
+  const std::vector<double> r0 = stacked(E0.mean, c);
+  std::vector<std::vector<double>> per_seed;
+  for (const auto& ps : E0.per_seed) per_seed.push_back(stacked(ps, c));
+  for (const auto& ps : noise_ev[0].per_seed) per_seed.push_back(stacked(ps, c));
+  const NoiseModel noise = estimate_noise(per_seed, stacked_blocks(E0.mean), static_cast<int>(c.seeds.size()));
+  std::vector<std::vector<double>> Jb;
+  for (std::size_t j = 0; j < sp.size(); ++j) {
+    const std::vector<double> rj = stacked(diag[1 + j].mean, c);
+    std::vector<double> col(rj.size());
+    for (std::size_t i = 0; i < rj.size(); ++i) col[i] = (rj[i] - r0[i]) / fd_h[j];
+    Jb.push_back(col);
+  }
+  const double ssr0 = whitened_ssr(r0, noise);
+  struct Cand {
+    const Effect* e;
+    ScreenResult s;
+    bool confirmed = false;
+    double J_conf = 0, ssr_conf = 0, dchi2_conf = 0, pen_conf = -1e300;
+    Model point;
+  };
+  std::vector<Cand> cands;
+  for (std::size_t k = 0; k < candidates_.size(); ++k) {
+    const Effect* e = candidates_[k];
+    const std::vector<double> re = stacked(diag[1 + sp.size() + k].mean, c);
+    std::vector<double> s(re.size());
+    for (std::size_t i = 0; i < re.size(); ++i) s[i] = (re[i] - r0[i]) / probe[k];
+    const EffectParam& p = e->params[0];
+    Cand cd;
+    cd.e = e;
+    cd.s = screen_effect(r0, Jb, s, p.lo - p.off, p.hi - p.off, p.discrete, noise, static_cast<int>(e->params.size()),
+                         c.criterion);
+    cands.push_back(cd);
+  }
+  std::vector<std::size_t> order(cands.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cands[a].s.penalised > cands[b].s.penalised; });
+  // confirm the best few with the solver at their Gauss-Newton points
+  std::vector<Model> conf_models;
+  std::vector<std::size_t> conf_idx;
+  for (std::size_t r = 0; r < order.size() && static_cast<int>(conf_idx.size()) < c.confirm_top; ++r) {
+    Cand& cd = cands[order[r]];
+    if (!(cd.s.gain > 0)) continue;
+    std::vector<double> u = ub;
+    for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + cd.s.delta_b[j], 0.0, 1.0);
+    Model mc = base;
+    const std::vector<double> xc = sp.to_x(u);
+    for (std::size_t i = 0; i < xc.size(); ++i) mc.set(sp.p[i].key, xc[i]);
+    mc.effect = cd.e;
+    mc.ev = {std::clamp(cd.e->params[0].off + cd.s.delta_e, cd.e->params[0].lo, cd.e->params[0].hi)};
+    cd.point = mc;
+    conf_models.push_back(mc);
+    conf_idx.push_back(order[r]);
+  }
+  if (!conf_models.empty()) {
+    log("confirming " + std::to_string(conf_models.size()) + " candidate(s) with the solver");
+    const std::vector<Eval> ce = evaluate(run, tests_, conf_models, cal, c.seeds, "confirm");
+    for (std::size_t k = 0; k < conf_idx.size(); ++k) {
+      Cand& cd = cands[conf_idx[k]];
+      cd.confirmed = true;
+      cd.J_conf = ce[k].J;
+      cd.ssr_conf = whitened_ssr(stacked(ce[k].mean, c), noise);
+      cd.dchi2_conf = (ssr0 - cd.ssr_conf) * noise.n_eff / noise.n;
+      cd.pen_conf = cd.dchi2_conf - penalty(static_cast<int>(cd.e->params.size()), noise, c.criterion);
+    }
+  }
+  const Cand* winner = nullptr;
+  for (const auto& cd : cands)
+    if (cd.confirmed && cd.pen_conf > 0 && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
+  std::string verdict;
+  if (winner) {
+    verdict = "the residual points to '" + winner->e->name + "' (" + winner->e->title + "): confirmed " + c.criterion +
+              " gain " + num(winner->pen_conf, 4) + " noise units, J " + fixed(E0.J, 4) + " -> " + fixed(winner->J_conf, 4) +
+              " before recalibration";
+  } else {
+    verdict = "no candidate beats the noise: no effect is added";
+  }
+  log("diagnosis: " + verdict);
+
+  // ---- 4. add the winner and recalibrate
+  Model final_model = base;
+  Json traces2 = Json::array();
+  if (winner) {
+    Resolved joint;
+    joint.name = "with-" + winner->e->name;
+    joint.tests = cal;
+    joint.params = base_params_;
+    Model start = winner->point;
+    for (std::size_t i = 0; i < winner->e->params.size(); ++i) {
+      const EffectParam& p = winner->e->params[i];
+      if (p.discrete) {
+        start.ev[i] = p.hi;
+        continue;
+      }
+      FreeParam fp;
+      fp.key = "effect:" + winner->e->name + ":" + std::to_string(i);
+      fp.lo = p.lo;
+      fp.hi = p.hi;
+      fp.log = false;
+      fp.x0 = start.ev[i];
+      joint.params.push_back(fp);
+    }
+    // start from whichever of the confirmed point and the base point with the effect is better
+    final_model = calibrate(run, start, {joint}, c.recalibrate_maxeval, traces2);
+  }
+
+  // ---- 5. errors before and after, calibration and validation, and Table 2 (the starting values)
+  std::vector<Model> models = {m0, base};
+  if (winner) models.push_back(final_model);
+  const std::vector<Eval> ecal = evaluate(run, tests_, models, cal, c.seeds, "final-cal");
+  std::vector<Eval> evalv;
+  if (!val.empty()) evalv = evaluate(run, tests_, models, val, c.seeds, "final-val");
+  const char* mnames[3] = {"start", "base", "final"};
+
+  // ---- 6. report (rank 0)
+  if (world_.is_master()) {
+    rep["tool"] = "dem_calibrate";
+    rep["command"] = o_.command_line;
+    Json dj = Json::object();
+    dj["folder"] = ds_.folder;
+    dj["manifest"] = ds_.manifest;
+    dj["fingerprint"] = ds_.fingerprint();
+    dj["n_tests"] = ds_.tests.size();
+    dj["notes"] = notes_;
+    rep["dataset"] = dj;
+    rep["calibration_config"] = o_.config;
+    rep["solver_overrides"] = base_.non_defaults();
+    Json pj = Json::object();
+    pj["rearrangement"] = "generation + frictionless rearrangement once per seed with Table 2 stiffness (cached), "
+                          "then every trial parameter set from that state (SPEC §5)";
+    pj["preparation"] = "isotropic compression to sigma3 with mu_prep (isotropic.mu_ss = mu_rs) and rolling friction "
+                        "mapping.mu_r_prep = " + num(c.mu_r_prep);
+    pj["shear_inertial_number"] = base_.get_real("shear.inertial_number");
+    pj["sample_scale"] = base_.get_real("sample.scale");
+    pj["seeds"] = std::vector<double>(c.seeds.begin(), c.seeds.end());
+    pj["noise_seeds"] = std::vector<double>(c.noise_seeds.begin(), c.noise_seeds.end());
+    rep["protocol"] = pj;
+    Json sj = Json::object();
+    sj["q_over_sigma3"] = scales_.q;
+    sj["epsv_pct"] = scales_.v;
+    sj["iso_epsv_pct"] = scales_.e;
+    rep["scales"] = sj;
+    Json mj = Json::array();
+    for (const auto& [rc, tb] : tables) {
+      Json t = Json::object();
+      t["rubber_pct"] = rc;
+      t["sigma_kPa"] = tb.sigma_kPa;
+      t["mu_prep"] = tb.mu;
+      t["e"] = tb.e;
+      t["e_raw"] = tb.e_raw;
+      t["e_min_dem"] = tb.e_min();
+      t["e_max_dem"] = tb.e_max();
+      mj.push(t);
+    }
+    rep["density_tables"] = mj;
+    Json tj = Json::array();
+    for (std::size_t i = 0; i < tests_.size(); ++i) {
+      const TestInfo& t = tests_[i];
+      Json x = Json::object();
+      x["test_id"] = t.lab->id;
+      x["type"] = to_string(t.lab->type);
+      x["set"] = t.cal ? "calibration" : (t.val ? "validation" : "unused");
+      x["sigma3_kPa"] = t.lab->sigma3_kPa;
+      x["b"] = t.lab->b;
+      x["rubber_pct"] = t.lab->rubber_pct;
+      if (t.lab->rubber_volume_pct) x["rubber_volume_pct"] = *t.lab->rubber_volume_pct;
+      x["e0_lab"] = t.lab->e0 ? Json(*t.lab->e0) : Json();
+      x["Dr_lab_pct"] = t.Dr_lab;
+      x["Dr_defaulted"] = t.Dr_default;
+      x["mu_prep"] = t.mu_prep;
+      x["Dr_outside_dem_range"] = t.clamped;
+      // what the DEM reached (first calibration seed of the base model)
+      const std::vector<Eval>& ev = t.cal ? ecal : evalv;
+      const std::vector<int>& ids = t.cal ? cal : val;
+      for (std::size_t k = 0; k < ids.size(); ++k)
+        if (ids[k] == static_cast<int>(i) && !ev.empty()) {
+          const SimResult* s = &ev[1].sim(k, 0);
+          x["e_dem"] = s->e_iso;
+          x["Dr_dem_pct"] = tables.at(t.lab->rubber_pct).Dr_of(s->e_iso);
+          x["n_particles"] = s->n_particles;
+          x["inertial_number_mean"] = s->inertial_number;
+        }
+      tj.push(x);
+    }
+    rep["tests"] = tj;
+    rep["calibration"] = traces;
+    Json params = Json::object();
+    for (std::size_t k = 0; k < models.size(); ++k) params[mnames[k]] = models[k].json();
+    rep["parameters"] = params;
+    Json errs = Json::object();
+    for (std::size_t k = 0; k < models.size(); ++k) {
+      Json e = Json::object();
+      e["calibration_J"] = ecal[k].J;
+      Json ct = Json::array();
+      for (std::size_t t = 0; t < cal.size(); ++t) ct.push(residual_json(tests_[cal[t]], ecal[k].mean[t]));
+      e["calibration_tests"] = ct;
+      e["calibration_structure"] = structure(cal, ecal[k].mean);
+      if (!val.empty()) {
+        e["validation_J"] = evalv[k].J;
+        Json vt = Json::array();
+        for (std::size_t t = 0; t < val.size(); ++t) vt.push(residual_json(tests_[val[t]], evalv[k].mean[t]));
+        e["validation_tests"] = vt;
+        e["validation_structure"] = structure(val, evalv[k].mean);
+      }
+      errs[mnames[k]] = e;
+    }
+    rep["errors"] = errs;
+    Json dg = Json::object();
+    Json nz = Json::object();
+    nz["n_elements"] = noise.n;
+    nz["n_eff"] = noise.n_eff;
+    nz["seeds"] = noise.n_seeds;
+    nz["noise_J"] = std::sqrt(noise.noise_ssr());
+    nz["block_sd"] = noise.block_sd;
+    nz["block_rho"] = noise.block_rho;
+    dg["noise"] = nz;
+    dg["J_base"] = E0.J;
+    dg["whitened_ssr_base"] = ssr0;
+    dg["criterion"] = c.criterion;
+    Json cj = Json::array();
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      const Cand& cd = cands[order[r]];
+      Json x = Json::object();
+      x["rank_screen"] = static_cast<int>(r + 1);
+      x["effect"] = cd.e->name;
+      x["title"] = cd.e->title;
+      x["physics"] = cd.e->physics;
+      x["parameter"] = cd.e->params[0].name;
+      x["probe"] = cd.e->params[0].probe;
+      x["screen_frac_explained"] = cd.s.frac_explained;
+      x["screen_dchi2"] = cd.s.dchi2;
+      x["screen_penalised"] = cd.s.penalised;
+      x["screen_delta_e"] = cd.s.delta_e;
+      x["wrong_sign"] = cd.s.wrong_sign;
+      x["confirmed"] = cd.confirmed;
+      if (cd.confirmed) {
+        x["confirm_J"] = cd.J_conf;
+        x["confirm_dchi2"] = cd.dchi2_conf;
+        x["confirm_penalised"] = cd.pen_conf;
+        x["confirm_point"] = cd.point.json();
+      }
+      cj.push(x);
+    }
+    dg["candidates"] = cj;
+    dg["not_applicable"] = not_applicable_;
+    dg["winner"] = winner ? Json(winner->e->name) : Json();
+    dg["verdict"] = verdict;
+    dg["structure_base"] = structure(cal, E0.mean);
+    rep["diagnosis"] = dg;
+    rep["recalibration"] = traces2;
+    Json rt = Json::object();
+    rt["simulations_run"] = run.n_run();
+    rt["simulations_cached"] = run.n_cached();
+    rt["simulation_seconds"] = run.sim_seconds();
+    rt["wall_seconds"] = now_s() - t0;
+    rt["groups"] = run.n_groups();
+    rep["runtime"] = rt;
+
+    // curves.csv (long format) and residuals.csv
+    {
+      std::ofstream cv(o_.out + "/curves.csv");
+      cv << std::setprecision(6);
+      cv << "test_id,set,model,quantity,x,measured,simulated\n";
+      auto dump = [&](const std::vector<int>& ids, const std::vector<Eval>& ev, const char* set) {
+        for (std::size_t k = 0; k < ev.size(); ++k)
+          for (std::size_t t = 0; t < ids.size(); ++t) {
+            const TestInfo& ti = tests_[ids[t]];
+            const TestResidual& r = ev[k].mean[t];
+            for (std::size_t g = 0; g < ti.target.grid.size(); ++g) {
+              cv << ti.lab->id << "," << set << "," << mnames[k] << "," << (ti.target.shear ? "q_over_sigma3" : "iso_epsv_pct")
+                 << "," << ti.target.grid[g] << "," << ti.target.meas1[g] << "," << (r.failed ? NAN : r.sim1[g]) << "\n";
+              if (ti.target.shear)
+                cv << ti.lab->id << "," << set << "," << mnames[k] << ",epsv_pct," << ti.target.grid[g] << ","
+                   << ti.target.meas2[g] << "," << (r.failed ? NAN : r.sim2[g]) << "\n";
+            }
+          }
+      };
+      dump(cal, ecal, "calibration");
+      if (!val.empty()) dump(val, evalv, "validation");
+      std::ofstream rs(o_.out + "/residuals.csv");
+      rs << std::setprecision(6);
+      rs << "test_id,set,model,sigma3_kPa,Dr_pct,rubber_pct,err,bias_1,rmse_1,bias_2,rmse_2\n";
+      auto dr = [&](const std::vector<int>& ids, const std::vector<Eval>& ev, const char* set) {
+        for (std::size_t k = 0; k < ev.size(); ++k)
+          for (std::size_t t = 0; t < ids.size(); ++t) {
+            const TestInfo& ti = tests_[ids[t]];
+            const TestResidual& r = ev[k].mean[t];
+            rs << ti.lab->id << "," << set << "," << mnames[k] << "," << ti.lab->sigma3_kPa << "," << ti.Dr_lab << ","
+               << ti.lab->rubber_pct << "," << r.err << "," << r.bias1 << "," << r.rmse1 << "," << r.bias2 << ","
+               << r.rmse2 << "\n";
+          }
+      };
+      dr(cal, ecal, "calibration");
+      if (!val.empty()) dr(val, evalv, "validation");
+    }
+
+    // ---- Markdown
+    std::ostringstream md;
+    md << "# Closed-loop calibration report\n\n";
+    md << "Dataset `" << ds_.folder << "` (manifest `" << ds_.manifest << "`, " << ds_.tests.size()
+       << " tests, fingerprint `" << ds_.fingerprint() << "`).  \nCommand: `" << o_.command_line << "`\n\n";
+    for (const auto& n : notes_) md << "- " << n << "\n";
+    md << "\n## Protocol and lab-state mapping\n\n";
+    md << "Reduced samples (sample.scale = " << base_.get_real("sample.scale") << "), shearing at inertial number "
+       << base_.get_real("shear.inertial_number") << ", seeds " << join([&] { std::vector<std::string> v; for (long s : c.seeds) v.push_back(std::to_string(s)); return v; }(), ", ")
+       << ". Each test's relative density is mapped onto the DEM material's own void-ratio range (e_min from "
+          "frictionless isotropic compression, e_max from compression at mu_prep = "
+       << c.mu_prep.back() << "), and the preparation friction reaching it is interpolated from the measured table:\n\n";
+    for (const auto& [rc, tb] : tables) {
+      md << "RC " << num(rc, 3) << " % (at " << num(tb.sigma_kPa) << " kPa): e_min^DEM = " << fixed(tb.e_min(), 4)
+         << ", e_max^DEM = " << fixed(tb.e_max(), 4) << "; table mu_prep -> e: ";
+      for (std::size_t i = 0; i < tb.mu.size(); ++i) md << (i ? ", " : "") << num(tb.mu[i], 3) << " -> " << fixed(tb.e[i], 4);
+      md << "\n\n";
+    }
+    md << "| test | set | type | sigma3 [kPa] | RC [%] | Dr lab [%] | mu_prep | e DEM | Dr DEM [%] |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (std::size_t i = 0; i < tests_.size(); ++i) {
+      const TestInfo& t = tests_[i];
+      const std::vector<Eval>& ev = t.cal ? ecal : evalv;
+      const std::vector<int>& ids = t.cal ? cal : val;
+      double e = NAN;
+      for (std::size_t k = 0; k < ids.size(); ++k)
+        if (ids[k] == static_cast<int>(i) && !ev.empty()) e = ev[1].sim(k, 0).e_iso;
+      md << "| " << t.lab->id << " | " << (t.cal ? "calibration" : (t.val ? "validation" : "-")) << " | "
+         << to_string(t.lab->type) << " | " << num(t.lab->sigma3_kPa) << " | " << num(t.lab->rubber_pct, 3) << " | "
+         << fixed(t.Dr_lab, 1) << (t.Dr_default ? " (default)" : "") << " | " << num(t.mu_prep, 3)
+         << (t.clamped ? " (end of table)" : "") << " | " << fixed(e, 4) << " | "
+         << fixed(tables.at(t.lab->rubber_pct).Dr_of(e), 1) << " |\n";
+    }
+    md << "\n## Errors\n\nJ = sqrt(mean over tests of E_t^2), E_t the weighted normalised RMSE of q/sigma3 and eps_v "
+          "(isotropic tests: of eps_v(p)); scales: q/sigma3 "
+       << fixed(scales_.q, 3) << ", eps_v " << fixed(scales_.v, 3) << " %, isotropic eps_v " << fixed(scales_.e, 3)
+       << " %. `start` = the starting parameters (Table 2 unless the config says otherwise), `base` = calibrated "
+          "base model, `final` = with the winning effect, recalibrated.\n\n";
+    md << "| model | calibration J | validation J |\n|---|---|---|\n";
+    for (std::size_t k = 0; k < models.size(); ++k)
+      md << "| " << mnames[k] << " | " << fixed(ecal[k].J, 4) << " | " << (val.empty() ? std::string("-") : fixed(evalv[k].J, 4)) << " |\n";
+    md << "\nPer test (E_t):\n\n| test | set |";
+    for (std::size_t k = 0; k < models.size(); ++k) md << " " << mnames[k] << " |";
+    md << "\n|---|---|";
+    for (std::size_t k = 0; k < models.size(); ++k) md << "---|";
+    md << "\n";
+    auto rows = [&](const std::vector<int>& ids, const std::vector<Eval>& ev, const char* set) {
+      for (std::size_t t = 0; t < ids.size(); ++t) {
+        md << "| " << tests_[ids[t]].lab->id << " | " << set << " |";
+        for (std::size_t k = 0; k < ev.size(); ++k) md << " " << fixed(ev[k].mean[t].err, 3) << (ev[k].mean[t].failed ? " (failed)" : "") << " |";
+        md << "\n";
+      }
+    };
+    rows(cal, ecal, "calibration");
+    if (!val.empty()) rows(val, evalv, "validation");
+    md << "\n## Parameters\n\n| parameter | start | base | final |\n|---|---|---|---|\n";
+    for (const auto& p : base_params_) {
+      md << "| " << p.key << " | " << num(m0.get(p.key)) << " | " << num(base.get(p.key)) << " | "
+         << (winner ? num(final_model.get(p.key)) : std::string("-")) << " |\n";
+    }
+    if (winner)
+      for (std::size_t i = 0; i < final_model.ev.size(); ++i)
+        md << "| " << winner->e->params[i].name << " | off | off | " << num(final_model.ev[i]) << " |\n";
+    md << "\n## Diagnosis\n\n";
+    md << "Noise: " << noise.n_seeds << " seeds at the calibrated point; noise-only J = " << fixed(std::sqrt(noise.noise_ssr()), 4)
+       << " (for the mean of " << c.seeds.size() << " seed(s)); " << noise.n << " residual points, n_eff = " << fixed(noise.n_eff, 1)
+       << ". Base J = " << fixed(E0.J, 4) << ", whitened SSR = " << num(ssr0, 5) << ". Criterion " << c.criterion
+       << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter).\n\n";
+    md << "| rank | effect | screen: explained | screen: d chi2 - pen | step | confirmed J | confirmed d chi2 - pen |\n|---|---|---|---|---|---|---|\n";
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      const Cand& cd = cands[order[r]];
+      md << "| " << r + 1 << " | " << cd.e->name << " | " << fixed(100 * cd.s.frac_explained, 1) << " %"
+         << (cd.s.wrong_sign ? " (wrong sign)" : "") << " | " << num(cd.s.penalised, 4) << " | " << cd.e->params[0].name
+         << " = " << num(cd.e->params[0].off + cd.s.delta_e, 3) << " | "
+         << (cd.confirmed ? fixed(cd.J_conf, 4) : std::string("-")) << " | "
+         << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " |\n";
+    }
+    if (!not_applicable_.empty()) md << "\nNot applicable to this data: " << join(not_applicable_, ", ") << ".\n";
+    md << "\n**Verdict:** " << verdict << ".\n";
+    md << "\n## Residual structure (base model, calibration tests)\n\n```\n" << structure(cal, E0.mean).dump() << "```\n";
+    md << "\n## Figures\n\n![curves](curves_base.png)\n\n![curves](curves_final.png)\n\n![residuals](residuals.png)\n\n"
+          "![candidates](candidates.png)\n";
+    md << "\n## Runtime\n\n" << run.n_run() << " simulations run, " << run.n_cached() << " read from the cache; "
+       << fixed(run.sim_seconds(), 0) << " s of simulation, " << fixed(now_s() - t0, 0) << " s wall on "
+       << run.n_groups() << " group(s).\n";
+    write_report(o_.out, rep, md.str());
+    log("report written to " + o_.out + "/report.md");
+    if (o_.plot) {
+      const std::string script = o_.plot_script.empty() ? std::string(DEM_SOURCE_DIR) + "/tools/calib_report.py" : o_.plot_script;
+      const std::string cmd = o_.python + " " + script + " " + o_.out + " > " + o_.out + "/plot.log 2>&1";
+      if (std::system(cmd.c_str()) != 0) log("warning: plotting failed (see " + o_.out + "/plot.log)");
+    }
+  }
+  world_.barrier();
+  return 0;
+}
+
+// ---------------------------------------------------------------- synthesizer
+
+class Synth : public Core {
+ public:
+  Synth(const Comm& world, const SynthOptions& o, CalibConfig cc) : Core(world, std::move(cc), o.verbose), o_(o) {
+    const CalibConfig& c = cc_;
+    if (!c.syn_effect.empty()) effect_ = &find_effect(c.syn_effect);
+    for (const auto& [k, v] : c.syn_truth) base_.get_real(k);  // unknown keys are errors now
+    std::vector<double> s3;
+    for (const auto& r : c.syn_tests) s3.push_back(r[0]);
+    std::sort(s3.begin(), s3.end());
+    ectx_.sigma_ref_kPa = s3[s3.size() / 2];
+    ectx_.has_shear = true;
+    ectx_.has_rubber = base_.get_real("sample.rubber_content_pct") > 0;
+    truth_ = Model();
+    for (const auto& [k, v] : c.syn_truth) truth_.set(k, v);
+    if (effect_) {
+      truth_.effect = effect_;
+      for (const auto& p : effect_->params) {
+        auto it = c.syn_values.find(p.name);
+        truth_.ev.push_back(it != c.syn_values.end() ? it->second : (p.discrete ? p.hi : std::min(p.hi, 2.0 * p.probe)));
+      }
+      for (const auto& [k, v] : c.syn_values) {
+        bool ok = false;
+        for (const auto& p : effect_->params) ok |= p.name == k;
+        if (!ok) throw InputError("synthesize.values: effect " + effect_->name + " has no parameter '" + k + "'");
+      }
+    } else if (!c.syn_values.empty()) {
+      throw InputError("synthesize.values given but synthesize.effect is empty");
+    }
+    eps_max_ = c.syn_eps1_max_pct > 0 ? c.syn_eps1_max_pct : c.eps1_max_pct;
+    // every simulation config must be valid before anything is written
+    std::vector<LabTest> labs;
+    std::vector<TestInfo> tests;
+    make_tests(labs, tests);
+    for (const auto& t : tests) request(t, truth_, 1, "");
+  }
+  int run();
+
+ private:
+  /// The synthetic tests (lab records and their plan); mu_prep filled once the density table is known.
+  void make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests) const;
+  SynthOptions o_;
+  const Effect* effect_ = nullptr;
+  Model truth_;
+  double eps_max_ = 10;
+};
+
+void Synth::make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests) const {
+  const CalibConfig& c = cc_;
+  labs.assign(c.syn_tests.size(), LabTest());
+  tests.assign(c.syn_tests.size(), TestInfo());
+  for (std::size_t i = 0; i < c.syn_tests.size(); ++i) {
+    char id[32];
+    std::snprintf(id, sizeof id, "S%02u", static_cast<unsigned>(i + 1));
+    labs[i].id = id;
+    labs[i].sigma3_kPa = c.syn_tests[i][0];
+    labs[i].Dr0_pct = c.syn_tests[i][1];
+    labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
+    labs[i].type = TestType::TC;
+    tests[i].lab = &labs[i];
+    tests[i].target.shear = true;
+    tests[i].target.grid = {eps_max_};
+  }
+}
+
+int Synth::run() {
+  const CalibConfig& c = cc_;
+  const std::string truth_path = o_.truth.empty() ? o_.out + ".truth.json" : o_.truth;
+  std::string err;
+  if (world_.is_master()) {
+    try {
+      if (fs::exists(o_.out) && !fs::is_empty(o_.out) && !o_.overwrite)
+        throw InputError("output folder '" + o_.out + "' is not empty; pass --overwrite or choose another");
+      if (fs::weakly_canonical(fs::path(truth_path)).parent_path() == fs::weakly_canonical(fs::path(o_.out)))
+        throw InputError("the truth file must not be inside the dataset folder (the data must not name the effect)");
+      fs::create_directories(o_.out);
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+  }
+  world_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+  SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
+  // the "lab" prepares its specimens with the true material: its own density table
+  const std::map<double, DensityTable> tables = density_tables(run, {base_.get_real("sample.rubber_content_pct")}, ectx_.sigma_ref_kPa, truth_);
+  const DensityTable& tb = tables.begin()->second;
+  std::vector<LabTest> labs;
+  std::vector<TestInfo> tests;
+  make_tests(labs, tests);
+  std::vector<SimRequest> rq;
+  const long sample_seed = 1000 + c.syn_seed;  // the lab specimen is not any of the loop's samples
+  for (std::size_t i = 0; i < tests.size(); ++i) {
+    bool cl = false;
+    tests[i].mu_prep = tb.mu_for(*labs[i].Dr0_pct, cl);
+    rq.push_back(request(tests[i], truth_, sample_seed, "truth"));
+  }
+  log("synthesizing " + std::to_string(rq.size()) + " test(s)" + (effect_ ? " with an undeclared effect" : ""));
+  const std::vector<SimResult> res = run.run(rq);
+  if (world_.is_master()) {
+    std::mt19937_64 g(static_cast<std::uint64_t>(c.syn_seed));
+    std::normal_distribution<double> nd(0.0, 1.0);
+    std::ofstream man(o_.out + "/tests.csv");
+    man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type\n";
+    for (std::size_t i = 0; i < res.size(); ++i) {
+      if (!res[i].ok) throw NumericalError("synthetic test " + labs[i].id + " failed: " + res[i].error);
+      const std::string file = labs[i].id + ".csv";
+      man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ",TC\n";
+      std::ofstream f(o_.out + "/" + file);
+      f << std::setprecision(8) << "eps1_pct,epsv_pct,q_kPa\n";
+      for (std::size_t k = 0; k < res[i].x.size(); ++k) {
+        const double q = (res[i].y1[k] + (k ? c.syn_noise_q * nd(g) : 0.0)) * labs[i].sigma3_kPa;
+        const double v = res[i].y2[k] + (k ? c.syn_noise_v_pct * nd(g) : 0.0);
+        f << res[i].x[k] << "," << v << "," << q << "\n";
+      }
+    }
+    Json t = Json::object();
+    t["dataset"] = o_.out;
+    t["effect"] = effect_ ? Json(effect_->name) : Json();
+    if (effect_) {
+      Json v = Json::object();
+      for (std::size_t i = 0; i < truth_.ev.size(); ++i) v[effect_->params[i].name] = truth_.ev[i];
+      t["effect_values"] = v;
+    }
+    t["truth_parameters"] = truth_.json();
+    t["sample_seed"] = sample_seed;
+    t["noise_q_over_sigma3"] = c.syn_noise_q;
+    t["noise_epsv_pct"] = c.syn_noise_v_pct;
+    t["command"] = o_.command_line;
+    std::ofstream(truth_path) << t.dump();
+    log("dataset written to " + o_.out + " (truth in " + truth_path + ")");
+  }
+  world_.barrier();
+  return 0;
+}
+
+}  // namespace
+
+int run_closed_loop(const Comm& world, const LoopOptions& o) {
+  CalibConfig cc = o.config.empty() ? CalibConfig() : CalibConfig::from_file(o.config);
+  Loop loop(world, o, std::move(cc));  // reads and checks everything; writes nothing
+  return loop.run();
+}
+
+int run_synthesize(const Comm& world, const SynthOptions& o) {
+  CalibConfig cc = o.config.empty() ? CalibConfig() : CalibConfig::from_file(o.config);
+  Synth s(world, o, std::move(cc));
+  return s.run();
+}
+
+}  // namespace dem::calib

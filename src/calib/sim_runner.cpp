@@ -1,0 +1,407 @@
+#include "dem/calib/sim_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <numeric>
+#include <sstream>
+
+#include "dem/core/error.hpp"
+#include "dem/sim/stages.hpp"
+#include "dem/sim/triaxial_test.hpp"
+
+namespace dem::calib {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+ConfigValue value_of(const Config& c, const ConfigKey& k) {
+  switch (k.kind) {
+    case ValueKind::Bool: return c.get_bool(k.key);
+    case ValueKind::Int: return c.get_int(k.key);
+    case ValueKind::Real: return c.get_real(k.key);
+    case ValueKind::String: return c.get_string(k.key);
+    case ValueKind::RealList: return c.get_list(k.key);
+    default: return c.get_table(k.key);
+  }
+}
+
+bool starts(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
+
+/// Keys that cannot change a result (where files go, how often progress/stats/checkpoints are written).
+bool result_neutral(const std::string& key) {
+  return key == "output.dir" || key == "output.csv" || key == "output.progress_seconds" || starts(key, "checkpoint.") ||
+         starts(key, "stats.");
+}
+
+std::string fmt17(double x) {
+  std::ostringstream o;
+  o << std::setprecision(17) << x;
+  return o.str();
+}
+
+/// Settings every loop simulation gets: no checkpoints, snapshots or progress; results in `dir`.
+void quiet_settings(Config& cfg, const std::string& dir) {
+  cfg.set("output.dir", dir);
+  cfg.set("output.csv", false);
+  cfg.set("output.progress_seconds", 0.0);
+  cfg.set("checkpoint.interval_steps", 0L);
+  cfg.set("checkpoint.interval_minutes", 0.0);
+  cfg.set("shear.snapshot_strains_pct", std::vector<double>{});
+}
+
+}  // namespace
+
+std::string hash_hex(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  std::ostringstream o;
+  o << std::hex << std::setw(16) << std::setfill('0') << h;
+  return o.str();
+}
+
+std::string request_key(const SimRequest& r) {
+  Config c = r.cfg;
+  const Config defaults;
+  for (const auto& k : config_schema())
+    if (result_neutral(k.key)) c.set(k.key, value_of(defaults, k));
+  std::ostringstream o;
+  o << "epoch=" << kCacheEpoch << "\nkind=" << (r.kind == SimKind::Shear ? "shear" : "iso") << "\nlevels=";
+  for (double p : r.p_levels_kPa) o << fmt17(p) << ",";
+  o << "\n" << c.to_toml();
+  return hash_hex(o.str());
+}
+
+Config rearrangement_config(const Config& cfg) {
+  Config r;
+  for (const auto& k : config_schema()) {
+    if (starts(k.key, "sample.") || starts(k.key, "rearrange.") || starts(k.key, "integration.") ||
+        starts(k.key, "neighbor.") || starts(k.key, "faults."))
+      r.set(k.key, value_of(cfg, k));
+  }
+  return r;
+}
+
+void write_result_file(const std::string& path, const SimResult& r) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream o(tmp);
+    if (!o) throw InputError("cannot write cache file " + tmp);
+    o << std::setprecision(17);
+    o << "# dem_calibrate simulation result\n";
+    o << "# ok = " << (r.ok ? 1 : 0) << "\n";
+    std::string err = r.error;
+    std::replace(err.begin(), err.end(), '\n', ' ');
+    o << "# error = " << err << "\n";
+    o << "# kind = " << (r.kind == SimKind::Shear ? "shear" : "iso") << "\n";
+    o << "# e_iso = " << r.e_iso << "\n# p_iso_kPa = " << r.p_iso_kPa << "\n# inertial_number = " << r.inertial_number
+      << "\n# n_particles = " << r.n_particles << "\n# steps = " << r.steps << "\n# seconds = " << r.seconds << "\n";
+    o << (r.kind == SimKind::Shear ? "eps1_pct,q_over_sigma3,epsv_pct\n" : "p_kPa,void_ratio,epsv_pct\n");
+    for (std::size_t i = 0; i < r.x.size(); ++i) o << r.x[i] << "," << r.y1[i] << "," << r.y2[i] << "\n";
+  }
+  fs::rename(tmp, path);
+}
+
+SimResult read_result_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot read cache file " + path);
+  SimResult r;
+  std::string line;
+  bool header_done = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("# ", 0) == 0) {
+      const auto eq = line.find(" = ");
+      if (eq == std::string::npos) continue;
+      const std::string k = line.substr(2, eq - 2), v = line.substr(eq + 3);
+      if (k == "ok") r.ok = v == "1";
+      else if (k == "error") r.error = v;
+      else if (k == "kind") r.kind = v == "shear" ? SimKind::Shear : SimKind::Iso;
+      else if (k == "e_iso") r.e_iso = std::stod(v);
+      else if (k == "p_iso_kPa") r.p_iso_kPa = std::stod(v);
+      else if (k == "inertial_number") r.inertial_number = std::stod(v);
+      else if (k == "n_particles") r.n_particles = std::stol(v);
+      else if (k == "steps") r.steps = std::stol(v);
+      else if (k == "seconds") r.seconds = std::stod(v);
+      continue;
+    }
+    if (!header_done) {
+      header_done = true;
+      continue;
+    }
+    if (line.empty()) continue;
+    double a, b, c;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf", &a, &b, &c) != 3) throw InputError("corrupt cache file " + path);
+    r.x.push_back(a);
+    r.y1.push_back(b);
+    r.y2.push_back(c);
+  }
+  return r;
+}
+
+SimRunner::SimRunner(const Comm& world, int ranks_per_sim, std::string cache_dir, bool verbose)
+    : world_(world), cache_(std::move(cache_dir)), verbose_(verbose) {
+  const int rps = std::max(1, std::min(ranks_per_sim, world_.size()));
+  n_groups_ = std::max(1, world_.size() / rps);
+  color_ = std::min(world_.rank() / rps, n_groups_ - 1);
+  group_ = world_.split(color_, world_.rank());
+  std::string err;
+  if (world_.is_master()) {
+    try {
+      fs::create_directories(cache_ + "/runs");
+      fs::create_directories(cache_ + "/rearranged");
+      fs::create_directories(cache_ + "/tmp");
+    } catch (const std::exception& e) {
+      err = "cannot create the simulation cache '" + cache_ + "': " + e.what();
+    }
+  }
+  world_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+}
+
+std::string SimRunner::rearranged_sample(const Config& cfg) {
+  Config rc = rearrangement_config(cfg);
+  const std::string key = hash_hex("epoch=" + std::to_string(kCacheEpoch) + "\n" + rc.to_toml());
+  const std::string path = cache_ + "/rearranged/" + key + ".h5";
+  int have = 0;
+  if (group_.is_master()) have = fs::exists(path) ? 1 : 0;
+  group_.bcast(&have, sizeof have);
+  if (have) return path;
+  const std::string dir = cache_ + "/tmp/rearr_" + key + "_" + std::to_string(color_);
+  quiet_settings(rc, dir);
+  RunOptions opt;
+  opt.quiet = true;
+  opt.overwrite = true;
+  opt.stop_after = "rearrange";
+  opt.checkpoint_at_stop = true;
+  const double t0 = now_s();
+  TriaxialTest t(group_, rc, opt);
+  t.run();
+  std::string err;
+  if (group_.is_master()) {
+    try {
+      fs::rename(t.last_checkpoint(), path + ".tmp");
+      fs::rename(path + ".tmp", path);
+      fs::remove_all(dir);
+      if (verbose_) {
+        std::printf("[calib] rearranged sample %s (seed %ld, scale %g, RC %g %%) cached in %.0f s\n", key.c_str(),
+                    rc.get_int("sample.seed"), rc.get_real("sample.scale"), rc.get_real("sample.rubber_content_pct"),
+                    now_s() - t0);
+        std::fflush(stdout);
+      }
+    } catch (const std::exception& e) {
+      err = std::string("caching the rearranged sample: ") + e.what();
+    }
+  }
+  group_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+  return path;
+}
+
+SimResult SimRunner::run_one(const SimRequest& r, const std::string& key) {
+  SimResult res;
+  res.kind = r.kind;
+  res.key = key;
+  const double t0 = now_s();
+  const std::string dir = cache_ + "/tmp/" + key + "_" + std::to_string(color_);
+  try {
+    Config cfg = r.cfg;
+    quiet_settings(cfg, dir);
+    const std::string ckpt = rearranged_sample(cfg);
+    RunOptions opt;
+    opt.quiet = true;
+    opt.overwrite = true;
+    opt.restart = ckpt;
+    opt.restart_new_parameters = true;
+    if (r.kind == SimKind::Iso) opt.stop_after = "isotropic";
+    TriaxialTest t(group_, cfg, opt);
+    t.run();
+    const double sigma0 = cfg.get_real("isotropic.sigma0_kPa");
+    if (group_.is_master()) {
+      const TimeSeries& s = t.series();
+      const auto& st = s.column("stage");
+      const auto& e1 = s.column("eps1");
+      const auto& ev = s.column("epsv");
+      const auto& q = s.column("q");
+      const auto& p = s.column("p");
+      const auto& vr = s.column("void_ratio");
+      const auto& I = s.column("inertial_number");
+      // end of the isotropic stage: the last stage-3 row
+      long last3 = -1;
+      for (std::size_t i = 0; i < st.size(); ++i)
+        if (st[i] == 3) last3 = static_cast<long>(i);
+      if (last3 < 0) throw NumericalError("no isotropic-compression row in the time series");
+      res.e_iso = vr[last3];
+      res.p_iso_kPa = p[last3] / 1e3;
+      if (r.kind == SimKind::Shear) {
+        double Isum = 0;
+        long nI = 0;
+        for (std::size_t i = 0; i < st.size(); ++i) {
+          if (st[i] != 4) continue;
+          res.x.push_back(100.0 * e1[i]);
+          res.y1.push_back(q[i] / (sigma0 * 1e3));
+          res.y2.push_back(100.0 * ev[i]);
+          Isum += I[i];
+          ++nI;
+        }
+        res.inertial_number = nI ? Isum / nI : 0;
+      }
+    }
+    if (r.kind == SimKind::Iso && !r.p_levels_kPa.empty()) {
+      // isotropic loading with the shearing (Table 2) friction, level by level (SPEC §5.3 servo)
+      Simulation& sim = t.simulation();
+      sim.set_observer([](Simulation&) {});
+      sim.set_contact_table(ContactTable::from_config(cfg));
+      sim.set_wall_params(wall_params_from_config(cfg));
+      double Vs = 0;
+      if (group_.is_master()) {
+        const double n = t.series().column("porosity").back();
+        Vs = (1.0 - n) * sim.walls().box().volume();
+        res.x.push_back(res.p_iso_kPa);
+        res.y1.push_back(res.e_iso);
+        res.y2.push_back(0.0);
+      }
+      Cadence cad;
+      cad.check_every = 100;
+      cad.output_every = 1000000000L;
+      for (double pk : r.p_levels_kPa) {
+        IsotropicStage stage(sim.step_count(), sim.walls(), pk * 1e3, cfg.get_real("isotropic.stress_tol"),
+                             cfg.get_real("isotropic.unbalanced_tol"), cfg.get_int("isotropic.max_steps"),
+                             cfg.get_real("servo.alpha"), cfg.get_real("servo.v_max"),
+                             cfg.get_real("servo.integral_steps"), cad);
+        StepFlags f;
+        f.measure = true;
+        sim.set_flags(f);
+        if (!sim.run(stage, cfg.get_int("isotropic.max_steps") + 10))
+          throw NumericalError("isotropic load step to " + std::to_string(pk) + " kPa did not converge");
+        if (group_.is_master()) {
+          const WallStress ws = WallStress::of(sim.last_sync(), sim.walls());
+          const double e = sim.walls().box().volume() / Vs - 1.0;
+          res.x.push_back(ws.sigma.mean() / 1e3);
+          res.y1.push_back(e);
+          res.y2.push_back(100.0 * (res.e_iso - e) / (1.0 + res.e_iso));
+        }
+      }
+    }
+    res.steps = t.simulation().step_count();
+    // the group master holds the curves and writes them; the other ranks read the file
+    res.n_particles = group_.sum(static_cast<long>(t.simulation().particles().n_owned()));
+    res.ok = true;
+    for (double v : res.y1)
+      if (!std::isfinite(v)) {
+        res.ok = false;
+        res.error = "non-finite result";
+      }
+  } catch (const std::exception& e) {
+    res.ok = false;
+    res.error = e.what();
+  }
+  res.seconds = now_s() - t0;
+  if (group_.is_master()) {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+  return res;
+}
+
+std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
+  const std::size_t n = reqs.size();
+  std::vector<std::string> keys(n);
+  for (std::size_t i = 0; i < n; ++i) keys[i] = request_key(reqs[i]);
+  auto path_of = [&](std::size_t i) { return cache_ + "/runs/" + keys[i] + ".csv"; };
+  std::vector<char> have(n, 0);
+  if (world_.is_master())
+    for (std::size_t i = 0; i < n; ++i) have[i] = fs::exists(path_of(i)) ? 1 : 0;
+  world_.bcast_vector(have);
+  // distinct missing requests (the same request may appear twice in a batch)
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (have[i]) continue;
+    bool dup = false;
+    for (std::size_t j : todo) dup |= keys[j] == keys[i];
+    if (!dup) todo.push_back(i);
+  }
+  const double t0 = now_s();
+  if (world_.is_master() && verbose_ && !todo.empty()) {
+    std::printf("[calib] %zu simulation(s): %zu cached, running %zu on %d group(s)\n", n, n - todo.size(), todo.size(),
+                n_groups_);
+    std::fflush(stdout);
+  }
+  // rearranged samples first (one per distinct rearrangement config), spread over the groups
+  {
+    std::vector<std::string> rkeys;
+    std::vector<std::size_t> rfirst;
+    for (std::size_t i : todo) {
+      const std::string k = rearrangement_config(reqs[i].cfg).to_toml();
+      if (std::find(rkeys.begin(), rkeys.end(), k) == rkeys.end()) {
+        rkeys.push_back(k);
+        rfirst.push_back(i);
+      }
+    }
+    for (std::size_t a = 0; a < rfirst.size(); ++a)
+      if (static_cast<int>(a % n_groups_) == color_) rearranged_sample(reqs[rfirst[a]].cfg);
+    world_.barrier();
+  }
+  // longest first (particles x strain as the cost), dealt to the least-loaded group
+  std::vector<double> cost(todo.size());
+  for (std::size_t a = 0; a < todo.size(); ++a) {
+    const Config& c = reqs[todo[a]].cfg;
+    const double s = c.get_real("sample.scale");
+    cost[a] = s * s * s * (reqs[todo[a]].kind == SimKind::Shear ? 1.0 + c.get_real("shear.eps1_end_pct") / 5.0 : 1.0);
+  }
+  std::vector<std::size_t> order(todo.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
+  std::vector<double> load(n_groups_, 0.0);
+  std::vector<int> owner(todo.size(), 0);
+  for (std::size_t a : order) {
+    const int g = static_cast<int>(std::min_element(load.begin(), load.end()) - load.begin());
+    owner[a] = g;
+    load[g] += cost[a];
+  }
+  for (std::size_t a : order) {
+    if (owner[a] != color_) continue;
+    const std::size_t i = todo[a];
+    SimResult r = run_one(reqs[i], keys[i]);
+    if (group_.is_master()) {
+      write_result_file(path_of(i), r);
+      if (verbose_) {
+        if (r.ok)
+          std::printf("[calib]   %-28s done in %5.0f s (%ld particles, e_iso %.4f)\n", reqs[i].label.c_str(), r.seconds,
+                      r.n_particles, r.e_iso);
+        else
+          std::printf("[calib]   %-28s FAILED after %.0f s: %s\n", reqs[i].label.c_str(), r.seconds, r.error.c_str());
+        std::fflush(stdout);
+      }
+    }
+  }
+  world_.barrier();
+  std::vector<SimResult> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = read_result_file(path_of(i));
+    out[i].key = keys[i];
+    out[i].cached = have[i] != 0;
+  }
+  // bookkeeping (the same on every rank)
+  n_cached_ += static_cast<long>(n - todo.size());
+  n_run_ += static_cast<long>(todo.size());
+  for (std::size_t a = 0; a < todo.size(); ++a) sim_seconds_ += out[todo[a]].seconds;
+  if (world_.is_master() && verbose_ && !todo.empty()) {
+    std::printf("[calib] batch done in %.0f s\n", now_s() - t0);
+    std::fflush(stdout);
+  }
+  return out;
+}
+
+}  // namespace dem::calib
