@@ -35,9 +35,57 @@ add_test(NAME config_defaults_file_matches_schema
 set_tests_properties(config_defaults_file_matches_schema PROPERTIES LABELS "unit"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
+# regression/: issue 4, the true triaxial test end to end through the driver (labels
+# "regression" and "badinput"). One uninterrupted reduced run (fixture tt_ref, np 2) is shared by
+# the checks of the isotropic end state, the servo during shearing and the Love-Weber stress. From
+# its last isotropic checkpoint a run halts in the middle of the shear (tt_halt_shear, exit 3);
+# the restarts from there at np 2, 1 and 3 must reproduce tt_ref bit for bit; the b = 0 and b = 1
+# runs continue the same isotropic checkpoint. See tests/regression/triaxial_regression.py.
+set(DEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's python3 with h5py, numpy, matplotlib (tools/*.py)")
+set(DEM_REG_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+set(DEM_REG ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/triaxial_regression.py
+  --exe $<TARGET_FILE:dem_triaxial> --mpiexec ${MPIEXEC_EXECUTABLE}
+  --config ${CMAKE_CURRENT_SOURCE_DIR}/regression/triaxial_small.toml
+  --out ${CMAKE_CURRENT_BINARY_DIR}/regression_out)
+function(dem_regression name)
+  cmake_parse_arguments(R "" "PROCESSORS;SETUP" "REQUIRES;ARGS" ${ARGN})
+  add_test(NAME ${name} COMMAND ${DEM_REG} ${R_ARGS})
+  set_tests_properties(${name} PROPERTIES LABELS "regression" ENVIRONMENT "${DEM_REG_ENV}"
+    PROCESSORS ${R_PROCESSORS})
+  if(R_SETUP)
+    set_tests_properties(${name} PROPERTIES FIXTURES_SETUP ${R_SETUP})
+  endif()
+  if(R_REQUIRES)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${R_REQUIRES}")
+  endif()
+endfunction()
+dem_regression(triaxial_ref_run            PROCESSORS 2 SETUP tt_ref ARGS ref)
+dem_regression(triaxial_isotropic_end      PROCESSORS 1 REQUIRES tt_ref ARGS check-isotropic)
+dem_regression(triaxial_shear_servo_b0.5   PROCESSORS 1 REQUIRES tt_ref ARGS check-shear --b 0.5)
+dem_regression(triaxial_love_weber_vs_wall PROCESSORS 1 REQUIRES tt_ref ARGS check-lw)
+dem_regression(triaxial_halt_shear         PROCESSORS 2 SETUP tt_halt_shear REQUIRES tt_ref ARGS halt-shear)
+dem_regression(triaxial_restart_same_np    PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 2)
+dem_regression(triaxial_restart_np1        PROCESSORS 1 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 1)
+dem_regression(triaxial_restart_np3        PROCESSORS 2 REQUIRES "tt_ref;tt_halt_shear" ARGS restart --np 3)
+dem_regression(triaxial_shear_servo_b0     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 0)
+dem_regression(triaxial_shear_servo_b1     PROCESSORS 2 REQUIRES tt_ref ARGS shear-b --b 1)
+
+# Table 1's particle counts at full size (generation only) and the full-size placement.
+file(GLOB DEM_REGRESSION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.cpp)
+add_executable(dem_regression_tests ${DEM_REGRESSION_TESTS} test_main.cpp)
+target_link_libraries(dem_regression_tests PRIVATE dem_test_util)
+gtest_discover_tests(dem_regression_tests PROPERTIES LABELS "regression" DISCOVERY_TIMEOUT 60
+  ENVIRONMENT "${DEM_REG_ENV}")
+
+# Bad input of the driver: message naming the key/file and the valid range, exit code 2, the
+# output folder untouched. The table of cases is docs/bad_input.md (written by --markdown).
+add_test(NAME triaxial_bad_input
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/bad_input.py --exe $<TARGET_FILE:dem_triaxial>
+    --mpiexec ${MPIEXEC_EXECUTABLE} --work ${CMAKE_CURRENT_BINARY_DIR}/badinput_out)
+set_tests_properties(triaxial_bad_input PROPERTIES LABELS "badinput" ENVIRONMENT "${DEM_REG_ENV}" PROCESSORS 2)
+
 # regression/: tools/figures.py on a real tiny sweep (3 tests, b = 0, 0.5 on 2 ranks, 1); checks the
 # data behind every figure against the time series (issue 5).
-set(DEM_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's python3 with h5py, numpy, matplotlib (tools/*.py)")
 add_test(NAME regression_figures
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/figures_regression.py
           --dem $<TARGET_FILE:dem_triaxial> --mpiexec ${MPIEXEC_EXECUTABLE}
