@@ -25,6 +25,7 @@ endif()
 find_package(toml11 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(NLopt REQUIRED CONFIG)
+find_package(nlohmann_json 3 REQUIRED CONFIG)  # calibration reports (Debian nlohmann-json3-dev)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 
@@ -47,7 +48,7 @@ add_library(dem_core STATIC ${DEM_CORE_SOURCES})
 target_include_directories(dem_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_include_directories(dem_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${METIS_INCLUDE_DIR})
 target_link_libraries(dem_core PUBLIC MPI::MPI_CXX Eigen3::Eigen ${HDF5_C_LIBRARIES} ${METIS_LIBRARY}
-  toml11::toml11 CLI11::CLI11 NLopt::nlopt)
+  toml11::toml11 CLI11::CLI11 NLopt::nlopt nlohmann_json::nlohmann_json)
 target_compile_definitions(dem_core PUBLIC ${HDF5_C_DEFINITIONS} EIGEN_DONT_PARALLELIZE
   DEM_VERSION="${PROJECT_VERSION}" DEM_GIT_VERSION="${DEM_GIT_VERSION}"
   DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

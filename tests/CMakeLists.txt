@@ -95,3 +95,20 @@ add_test(NAME regression_figures
 set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 add_subdirectory(peer)
+
+# calibration/: the closed loop with measured data (issue 7). Bad dataset folders given to
+# dem_calibrate (exit 2, message naming file and row, output folder not created), and the tiny
+# undeclared-effect check: a synthetic dataset made with one effect on, the loop not told, must
+# name that effect and at least halve the error (tests/calibration/undeclared_effect.py).
+add_test(NAME calib_bad_input
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/calib_bad_input.py
+          --exe $<TARGET_FILE:dem_calibrate> --work ${CMAKE_CURRENT_BINARY_DIR}/calib_bad_input)
+set_tests_properties(calib_bad_input PROPERTIES LABELS "badinput;calibration" ENVIRONMENT "${DEM_REG_ENV}")
+add_test(NAME calib_undeclared_platen
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
+          --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2
+          --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
+          --effect platen --param platen.mu --value 0.5
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_undeclared_platen)
+set_tests_properties(calib_undeclared_platen PROPERTIES LABELS "calibration" PROCESSORS 2
+  ENVIRONMENT "${DEM_REG_ENV}")

@@ -148,7 +148,7 @@ const std::vector<Key>& keys() {
       // ---- synthesize
       {"synthesize.effect", "\"\"", "effect switched on in the synthetic dataset (registry name; \"\" = none)",
        [](CalibConfig& c, const toml::value& v) { c.syn_effect = as_str(v, "synthesize.effect"); }},
-      {"synthesize.values", "{}", "the effect's parameter values, e.g. { \"effects.platen.mu\" = 0.5 } (default: its probe value x 2)",
+      {"synthesize.values", "{}", "the effect's parameter values, e.g. { \"platen.mu\" = 0.5 } (registry parameter names; default: its probe value x 2)",
        [](CalibConfig& c, const toml::value& v) {
          if (!v.is_table()) throw InputError("calibration config: 'synthesize.values' must be a table");
          for (const auto& [k, x] : v.as_table()) c.syn_values[k] = as_num(x, "synthesize.values." + k);

@@ -21,7 +21,7 @@
 #include "dem/calib/dataset.hpp"
 #include "dem/calib/diagnosis.hpp"
 #include "dem/calib/effects.hpp"
-#include "dem/calib/json.hpp"
+#include <nlohmann/json.hpp>
 #include "dem/calib/objective.hpp"
 #include "dem/calib/sim_runner.hpp"
 #include "dem/calib/state_map.hpp"
@@ -31,6 +31,7 @@
 namespace dem::calib {
 
 namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;  // Debian nlohmann-json3-dev; objects keep insertion order
 
 namespace {
 
@@ -505,7 +506,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     Json s = Json::object();
     s["stage"] = st.name;
     Json ids = Json::array();
-    for (int t : st.tests) ids.push(tests_[t].lab->id);
+    for (int t : st.tests) ids.push_back(tests_[t].lab->id);
     s["tests"] = ids;
     Json keys = Json::array();
     for (const auto& p : sp.p) {
@@ -514,7 +515,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
       pj["lo"] = p.lo;
       pj["hi"] = p.hi;
       pj["log"] = p.log;
-      keys.push(pj);
+      keys.push_back(pj);
     }
     s["params"] = keys;
     s["start"] = x0;
@@ -527,10 +528,10 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
       Json row = Json::object();
       row["x"] = r.trace_x[i];
       row["J"] = r.trace_J[i];
-      tr.push(row);
+      tr.push_back(row);
     }
     s["trace"] = tr;
-    trace.push(s);
+    trace.push_back(s);
     log("stage " + st.name + " done: J = " + fixed(r.J, 4) + " after " + std::to_string(r.evals) + " evaluations (" +
         r.status + ")");
   }
@@ -596,7 +597,7 @@ Json Loop::structure(const std::vector<int>& idx, const std::vector<TestResidual
 }
 
 void Loop::write_report(const std::string& dir, const Json& rep, const std::string& md) const {
-  std::ofstream(dir + "/report.json") << rep.dump();
+  std::ofstream(dir + "/report.json") << rep.dump(1);
   std::ofstream(dir + "/report.md") << md;
 }
 
@@ -824,7 +825,7 @@ int Loop::run() {
       t["e_raw"] = tb.e_raw;
       t["e_min_dem"] = tb.e_min();
       t["e_max_dem"] = tb.e_max();
-      mj.push(t);
+      mj.push_back(t);
     }
     rep["density_tables"] = mj;
     Json tj = Json::array();
@@ -854,7 +855,7 @@ int Loop::run() {
           x["n_particles"] = s->n_particles;
           x["inertial_number_mean"] = s->inertial_number;
         }
-      tj.push(x);
+      tj.push_back(x);
     }
     rep["tests"] = tj;
     rep["calibration"] = traces;
@@ -866,13 +867,13 @@ int Loop::run() {
       Json e = Json::object();
       e["calibration_J"] = ecal[k].J;
       Json ct = Json::array();
-      for (std::size_t t = 0; t < cal.size(); ++t) ct.push(residual_json(tests_[cal[t]], ecal[k].mean[t]));
+      for (std::size_t t = 0; t < cal.size(); ++t) ct.push_back(residual_json(tests_[cal[t]], ecal[k].mean[t]));
       e["calibration_tests"] = ct;
       e["calibration_structure"] = structure(cal, ecal[k].mean);
       if (!val.empty()) {
         e["validation_J"] = evalv[k].J;
         Json vt = Json::array();
-        for (std::size_t t = 0; t < val.size(); ++t) vt.push(residual_json(tests_[val[t]], evalv[k].mean[t]));
+        for (std::size_t t = 0; t < val.size(); ++t) vt.push_back(residual_json(tests_[val[t]], evalv[k].mean[t]));
         e["validation_tests"] = vt;
         e["validation_structure"] = structure(val, evalv[k].mean);
       }
@@ -913,7 +914,7 @@ int Loop::run() {
         x["confirm_penalised"] = cd.pen_conf;
         x["confirm_point"] = cd.point.json();
       }
-      cj.push(x);
+      cj.push_back(x);
     }
     dg["candidates"] = cj;
     dg["not_applicable"] = not_applicable_;
@@ -1046,7 +1047,7 @@ int Loop::run() {
     }
     if (!not_applicable_.empty()) md << "\nNot applicable to this data: " << join(not_applicable_, ", ") << ".\n";
     md << "\n**Verdict:** " << verdict << ".\n";
-    md << "\n## Residual structure (base model, calibration tests)\n\n```\n" << structure(cal, E0.mean).dump() << "```\n";
+    md << "\n## Residual structure (base model, calibration tests)\n\n```\n" << structure(cal, E0.mean).dump(1) << "```\n";
     md << "\n## Figures\n\n![curves](curves_base.png)\n\n![curves](curves_final.png)\n\n![residuals](residuals.png)\n\n"
           "![candidates](candidates.png)\n";
     md << "\n## Runtime\n\n" << run.n_run() << " simulations run, " << run.n_cached() << " read from the cache; "
@@ -1193,7 +1194,7 @@ int Synth::run() {
     t["noise_q_over_sigma3"] = c.syn_noise_q;
     t["noise_epsv_pct"] = c.syn_noise_v_pct;
     t["command"] = o_.command_line;
-    std::ofstream(truth_path) << t.dump();
+    std::ofstream(truth_path) << t.dump(1);
     log("dataset written to " + o_.out + " (truth in " + truth_path + ")");
   }
   world_.barrier();

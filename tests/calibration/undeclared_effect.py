@@ -1,0 +1,121 @@
+#!/usr/bin/python3
+"""Undeclared-effect check of the closed loop (issue 7 item 6); ctest label "calibration".
+
+1. `dem_calibrate --synthesize` writes a synthetic "lab" dataset with the solver itself: the base
+   parameters of [synthesize] truth, ONE effect switched on (--effect), measurement noise added,
+   the truth file kept OUTSIDE the dataset folder.
+2. The dataset folder is checked to carry nothing that names the effect.
+3. `dem_calibrate --data` runs the loop on that folder with a config that has no [synthesize]
+   effect in it (the loop is not told), every candidate of the config enabled.
+4. Pass only if the loop's diagnosis names the synthesized effect AND the recalibrated error on the
+   calibration tests is at most --max-ratio (0.5) of the calibrated base model's. The held-out test's
+   error before and after is printed (and must not grow).
+
+  undeclared_effect.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml \
+      --effect platen [--value 0.5] --work DIR [--np 2]
+"""
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+
+def run(cmd, env):
+    print("$", " ".join(cmd), flush=True)
+    t0 = time.time()
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    print(p.stdout[-6000:], flush=True)
+    print(f"(exit {p.returncode} after {time.time() - t0:.0f} s)", flush=True)
+    if p.returncode != 0:
+        sys.exit(f"FAIL: {cmd[0]} exited with {p.returncode}")
+    return p.stdout
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--exe", required=True)
+    ap.add_argument("--mpiexec", default="mpiexec")
+    ap.add_argument("--np", type=int, default=2)
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--effect", required=True)
+    ap.add_argument("--param", default="", help="the effect's parameter name, e.g. platen.mu (with --value)")
+    ap.add_argument("--value", type=float, default=None)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--max-ratio", type=float, default=0.5)
+    ap.add_argument("--keep-cache", action="store_true", help="reuse <work>/cache (development)")
+    a = ap.parse_args()
+
+    cache = os.path.join(a.work, "cache")
+    if os.path.isdir(a.work):
+        for x in os.listdir(a.work):
+            if x == "cache" and a.keep_cache:
+                continue
+            p = os.path.join(a.work, x)
+            shutil.rmtree(p) if os.path.isdir(p) else os.remove(p)
+    os.makedirs(a.work, exist_ok=True)
+    env = dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+
+    text = open(a.config).read()
+    if re.search(r"^\s*effect\s*=", text, re.M):
+        sys.exit("FAIL: the shared config must not name the effect (the script adds it for the synthesis only)")
+    if not text.rstrip().splitlines()[-1:] or "[synthesize]" not in text:
+        sys.exit("FAIL: the config needs a [synthesize] section (last in the file)")
+    syn_cfg = os.path.join(a.work, "synthesize.toml")
+    loop_cfg = os.path.join(a.work, "loop.toml")
+    extra = f'\neffect = "{a.effect}"\n'
+    if a.value is not None:
+        extra += f'values = {{ "{a.param}" = {a.value} }}\n'
+    open(syn_cfg, "w").write(text.rstrip() + "\n" + extra)
+    open(loop_cfg, "w").write(text)
+
+    mpi = [a.mpiexec, "-n", str(a.np), "--oversubscribe"] if a.np > 1 else []
+    data = os.path.join(a.work, "data")
+    truth = os.path.join(a.work, "truth.json")
+    run(mpi + [a.exe, "--synthesize", "--config", syn_cfg, "--out", data, "--truth", truth, "--quiet"], env)
+
+    # the dataset must not name the effect
+    names = ["hertz", "platen", "viscous", "stiffening", "cohesion", "effect"]
+    for f in os.listdir(data):
+        body = open(os.path.join(data, f)).read().lower()
+        for n in names:
+            if n in body or n in f.lower():
+                sys.exit(f"FAIL: dataset file {f} mentions '{n}'")
+    tj = json.load(open(truth))
+    print("truth:", json.dumps(tj.get("effect_values")), json.dumps(tj.get("truth_parameters")))
+
+    out = os.path.join(a.work, "report")
+    run(mpi + [a.exe, "--data", data, "--config", loop_cfg, "--out", out, "--no-plot"], env)
+    rep = json.load(open(os.path.join(out, "report.json")))
+    dg = rep["diagnosis"]
+    print("\ncandidates (screen -> confirm):")
+    for c in dg["candidates"]:
+        print(f"  {c['effect']:11s} screen {c['screen_penalised']:10.3g}  explained {100 * c['screen_frac_explained']:5.1f} %"
+              + (f"  confirmed J {c['confirm_J']:.4f} score {c['confirm_penalised']:.3g}" if c["confirmed"] else ""))
+    e = rep["errors"]
+    jb, jf = e["base"]["calibration_J"], e.get("final", {}).get("calibration_J")
+    vb, vf = e["base"].get("validation_J"), e.get("final", {}).get("validation_J")
+    print(f"\nwinner: {dg['winner']}  (synthesized: {a.effect})")
+    print(f"calibration J: start {e['start']['calibration_J']:.4f}  base {jb:.4f}  final {jf}")
+    print(f"validation  J: start {e['start'].get('validation_J')}  base {vb}  final {vf}")
+    print(f"runtime: {rep['runtime']}")
+    ok = True
+    if dg["winner"] != a.effect:
+        print(f"FAIL: the loop named {dg['winner']!r}, the data carry {a.effect!r}")
+        ok = False
+    elif not (jf is not None and jf <= a.max_ratio * jb):
+        print(f"FAIL: recalibrated J {jf} is not <= {a.max_ratio} x base J {jb}")
+        ok = False
+    elif vf is not None and vb is not None and vf > vb:
+        print(f"FAIL: the held-out error grew ({vb} -> {vf})")
+        ok = False
+    print("PASS" if ok else "", flush=True)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()

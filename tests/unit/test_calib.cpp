@@ -1,0 +1,472 @@
+// Unit tests of the closed-loop calibration library (issue 7): dataset reader (good and bad
+// folders), objective, lab-state -> DEM-state mapping, effect registry, diagnosis, optimiser.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "dem/calib/calib_config.hpp"
+#include "dem/calib/calibrator.hpp"
+#include "dem/calib/dataset.hpp"
+#include "dem/calib/diagnosis.hpp"
+#include "dem/calib/effects.hpp"
+#include "dem/calib/objective.hpp"
+#include "dem/calib/state_map.hpp"
+#include "dem/config/config.hpp"
+#include "dem/contact/contact_law.hpp"
+#include "dem/particles/sample_generator.hpp"
+
+using namespace dem;
+using namespace dem::calib;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kKfs = std::string(DEM_TEST_DATA) + "/kfs_wichtmann2016";
+
+/// A scratch dataset folder, removed at the end of the test.
+struct TmpDir {
+  fs::path p;
+  explicit TmpDir(const std::string& name) {
+    p = fs::temp_directory_path() / ("dem_calib_unit_" + name + "_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+  }
+  ~TmpDir() { fs::remove_all(p); }
+  void write(const std::string& file, const std::string& text) const { std::ofstream(p / file) << text; }
+  std::string str() const { return p.string(); }
+};
+
+const char* kGoodCurve = "eps1_pct,epsv_pct,q_kPa\n0,0,0\n1,0.2,100\n2,0.1,150\n3,-0.2,170\n";
+
+/// The message of the DataError that reading `dir` raises ("" when none).
+std::string read_error(const std::string& dir) {
+  try {
+    read_dataset(dir);
+  } catch (const DataError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- dataset reader
+
+TEST(CalibDataset, ReadsKfsAsShipped) {
+  const Dataset ds = read_dataset(kKfs);
+  ASSERT_EQ(ds.tests.size(), 15u);
+  const LabTest& t = ds.test("TMD12");
+  EXPECT_EQ(t.type, TestType::TC);
+  EXPECT_DOUBLE_EQ(t.sigma3_kPa, 100.0);
+  ASSERT_TRUE(t.Dr0_pct.has_value());
+  EXPECT_DOUBLE_EQ(*t.Dr0_pct, 62.9);
+  EXPECT_DOUBLE_EQ(*ds.relative_density_pct(t), 62.9);
+  EXPECT_DOUBLE_EQ(*ds.index_value("e_max"), 1.054);
+  EXPECT_DOUBLE_EQ(*ds.index_value("e_min"), 0.677);
+  EXPECT_EQ(t.eps1_pct.size(), 478u);  // 479 data rows, strictly increasing
+  for (const auto& lt : ds.tests)
+    for (std::size_t i = 1; i < lt.eps1_pct.size(); ++i) ASSERT_GT(lt.eps1_pct[i], lt.eps1_pct[i - 1]) << lt.id;
+  // the same content gives the same fingerprint
+  EXPECT_EQ(ds.fingerprint(), read_dataset(kKfs).fingerprint());
+}
+
+TEST(CalibDataset, DrFromVoidRatioAndIndexProperties) {
+  TmpDir d("dr");
+  d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,e0\nA,a.csv,100,0.8\n");
+  d.write("a.csv", kGoodCurve);
+  d.write("index_properties.csv", "property,symbol,value,unit\nmax,e_max,1.0,-\nmin,e_min,0.6,-\n");
+  const Dataset ds = read_dataset(d.str());
+  EXPECT_NEAR(*ds.relative_density_pct(ds.tests[0]), 50.0, 1e-12);
+}
+
+TEST(CalibDataset, UnitsFromColumnSuffix) {
+  TmpDir d("units");
+  d.write("tests.csv", "test_id,file,nominal_sigma3_MPa,Dr0_pct,b,test_type\nA,a.csv,0.2,70,0.5,TTX\n");
+  d.write("a.csv", "eps1_frac,epsv_frac,q_MPa\n0,0,0\n0.01,0.002,0.1\n0.02,0.001,0.15\n");
+  const Dataset ds = read_dataset(d.str());
+  const LabTest& t = ds.tests[0];
+  EXPECT_DOUBLE_EQ(t.sigma3_kPa, 200.0);
+  EXPECT_EQ(t.type, TestType::TTX);
+  EXPECT_DOUBLE_EQ(t.b, 0.5);
+  EXPECT_DOUBLE_EQ(t.eps1_pct[1], 1.0);
+  EXPECT_DOUBLE_EQ(t.epsv_pct[1], 0.2);
+  EXPECT_DOUBLE_EQ(t.q_kPa[2], 150.0);
+}
+
+TEST(CalibDataset, IsotropicTestsAndRubberByVolume) {
+  TmpDir d("iso");
+  d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,rubber_volume_pct,test_type\nR20,r.csv,25,20,ISO\n");
+  d.write("r.csv", "p_kPa,void_ratio\n25,0.75\n50,0.74\n40,0.745\n100,0.72\n200,0.70\n");
+  const Dataset ds = read_dataset(d.str());
+  const LabTest& t = ds.tests[0];
+  EXPECT_EQ(t.type, TestType::ISO);
+  EXPECT_DOUBLE_EQ(*t.e0, 0.75);  // from the curve when the manifest gives no density
+  // 20 % by volume with the DEM's densities 2620 / 1330 kg/m^3
+  EXPECT_NEAR(t.rubber_pct, 100.0 * 0.2 * 1330 / (0.2 * 1330 + 0.8 * 2620), 1e-9);
+  std::vector<double> pe, ee;
+  loading_envelope(t.p_kPa, t.void_ratio, pe, ee);
+  EXPECT_EQ(pe, (std::vector<double>{25, 50, 100, 200}));  // the unloading point 40 is dropped
+}
+
+TEST(CalibDataset, ManifestOutsideTheFolder) {
+  TmpDir data("ext_data"), man("ext_manifest");
+  data.write("a.csv", kGoodCurve);
+  man.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+  const Dataset ds = read_dataset(data.str(), (man.p / "tests.csv").string());
+  ASSERT_EQ(ds.tests.size(), 1u);
+  EXPECT_EQ(ds.tests[0].path, (data.p / "a.csv").string());
+}
+
+TEST(CalibDataset, BadFoldersNameFileRowAndColumn) {
+  {  // a missing column in a test file
+    TmpDir d("missing_col");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+    d.write("a.csv", "eps1_pct,q_kPa\n0,0\n1,100\n2,150\n");
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("a.csv"), std::string::npos) << e;
+    EXPECT_NE(e.find("missing column 'epsv_pct'"), std::string::npos) << e;
+  }
+  {  // a unit it cannot read
+    TmpDir d("bad_unit");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+    d.write("a.csv", "eps1_pct,epsv_pct,q_psi\n0,0,0\n1,0.1,100\n2,0.2,150\n");
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("a.csv"), std::string::npos) << e;
+    EXPECT_NE(e.find("'q_psi'"), std::string::npos) << e;
+    EXPECT_NE(e.find("unit 'psi'"), std::string::npos) << e;
+  }
+  {  // an absent test file
+    TmpDir d("absent");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\nB,nothere.csv,100,60\n");
+    d.write("a.csv", kGoodCurve);
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("tests.csv line 3, column 'file'"), std::string::npos) << e;
+    EXPECT_NE(e.find("nothere.csv"), std::string::npos) << e;
+  }
+  {  // NaN in a curve
+    TmpDir d("nan");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+    d.write("a.csv", "eps1_pct,epsv_pct,q_kPa\n0,0,0\n1,nan,100\n2,0.2,150\n");
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("a.csv line 3, column 'epsv_pct'"), std::string::npos) << e;
+    EXPECT_NE(e.find("NaN"), std::string::npos) << e;
+  }
+  {  // strain that does not increase
+    TmpDir d("backwards");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+    d.write("a.csv", "eps1_pct,epsv_pct,q_kPa\n0,0,0\n1,0.1,100\n2,0.2,150\n1.5,0.2,150\n3,0.1,160\n");
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("a.csv line 5, column 'eps1_pct'"), std::string::npos) << e;
+    EXPECT_NE(e.find("must increase"), std::string::npos) << e;
+  }
+  {  // a manifest without density
+    TmpDir d("nodensity");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa\nA,a.csv,100\n");
+    d.write("a.csv", kGoodCurve);
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("'e0' or 'Dr0_pct'"), std::string::npos) << e;
+  }
+  {  // a non-number in the manifest
+    TmpDir d("badnum");
+    d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,hundred,60\n");
+    d.write("a.csv", kGoodCurve);
+    const std::string e = read_error(d.str());
+    EXPECT_NE(e.find("tests.csv line 2, column 'nominal_sigma3_kPa'"), std::string::npos) << e;
+  }
+  {  // no tests.csv at all
+    TmpDir d("nomanifest");
+    d.write("a.csv", kGoodCurve);
+    EXPECT_NE(read_error(d.str()).find("no tests.csv"), std::string::npos);
+  }
+}
+
+TEST(CalibDataset, SmallStrainJitterIsDroppedNotAnError) {
+  TmpDir d("jitter");
+  d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct\nA,a.csv,100,60\n");
+  d.write("a.csv", "eps1_pct,epsv_pct,q_kPa\n0,0,0\n1,0.1,100\n0.95,0.1,101\n2,0.2,150\n");
+  const Dataset ds = read_dataset(d.str());
+  EXPECT_EQ(ds.tests[0].eps1_pct, (std::vector<double>{0, 1, 2}));
+}
+
+// ---------------------------------------------------------------- objective
+
+TEST(CalibObjective, InterpolationHoldsEnds) {
+  const std::vector<double> x = {0, 1, 3}, y = {0, 10, 30};
+  EXPECT_DOUBLE_EQ(interp(x, y, 0.5), 5.0);
+  EXPECT_DOUBLE_EQ(interp(x, y, 2.0), 20.0);
+  EXPECT_DOUBLE_EQ(interp(x, y, -1.0), 0.0);
+  EXPECT_DOUBLE_EQ(interp(x, y, 9.0), 30.0);
+}
+
+TEST(CalibObjective, GridTargetAndNormalisedRmse) {
+  LabTest t;
+  t.id = "A";
+  t.type = TestType::TC;
+  t.sigma3_kPa = 100;
+  t.eps1_pct = {0, 5, 10};
+  t.q_kPa = {0, 200, 300};
+  t.epsv_pct = {0, -1, -2};
+  CalibConfig c;
+  c.eps1_min_pct = 1;
+  c.eps1_max_pct = 8;
+  c.eps1_step_pct = 1;
+  c.w_q = 1;
+  c.w_v = 3;
+  const TestTarget tt = make_target(t, c);
+  ASSERT_EQ(tt.grid.size(), 8u);  // 1 .. 8 %
+  EXPECT_DOUBLE_EQ(tt.meas1[4], 2.0);  // q/sigma3 at 5 %
+  EXPECT_DOUBLE_EQ(tt.meas2[4], -1.0);
+  const Scales s = make_scales({tt});
+  EXPECT_GT(s.q, 0.1);
+  // a simulation equal to the measurement has zero error ...
+  SimResult sim;
+  sim.ok = true;
+  sim.x = {0, 5, 10};
+  sim.y1 = {0, 2, 3};
+  sim.y2 = {0, -1, -2};
+  TestResidual r = residual(tt, {&sim}, s, c);
+  EXPECT_NEAR(r.err, 0.0, 1e-12);
+  // ... and a constant offset d in q/sigma3 and e in eps_v gives sqrt((w_q (d/S_q)^2 + w_v (e/S_v)^2)/(w_q + w_v))
+  sim.y1 = {0.1, 2.1, 3.1};
+  sim.y2 = {0.5, -0.5, -1.5};
+  r = residual(tt, {&sim}, s, c);
+  const double expect = std::sqrt((1 * std::pow(0.1 / s.q, 2) + 3 * std::pow(0.5 / s.v, 2)) / 4);
+  EXPECT_NEAR(r.err, expect, 1e-12);
+  EXPECT_NEAR(r.bias1, 0.1 / s.q, 1e-12);
+  // the stacked vector's squared norm is J^2
+  const std::vector<TestResidual> rs = {r, r};
+  double n2 = 0;
+  for (double v : stacked(rs, c)) n2 += v * v;
+  EXPECT_NEAR(std::sqrt(n2), objective(rs), 1e-12);
+  EXPECT_NEAR(objective(rs), expect, 1e-12);
+  // a failed simulation is a finite penalty
+  SimResult bad;
+  bad.ok = false;
+  r = residual(tt, {&bad}, s, c);
+  EXPECT_TRUE(r.failed);
+  EXPECT_NEAR(r.err, 3.0, 1e-12);
+}
+
+TEST(CalibObjective, IsotropicTargetIsVolumetricStrainFromTheFirstGridPoint) {
+  LabTest t;
+  t.type = TestType::ISO;
+  t.sigma3_kPa = 25;
+  t.p_kPa = {25, 100, 400};
+  t.void_ratio = {0.8, 0.7, 0.6};
+  CalibConfig c;
+  c.iso_points = 3;
+  const TestTarget tt = make_target(t, c);
+  ASSERT_EQ(tt.grid.size(), 3u);
+  EXPECT_NEAR(tt.grid[0], 25, 1e-9);
+  EXPECT_NEAR(tt.grid[1], 100, 1e-9);  // log-spaced
+  EXPECT_NEAR(tt.meas1[0], 0.0, 1e-12);
+  EXPECT_NEAR(tt.meas1[2], 100.0 * 0.2 / 1.8, 1e-9);
+}
+
+// ---------------------------------------------------------------- lab state -> DEM state
+
+TEST(CalibStateMap, RelativeDensityAndPreparationFriction) {
+  const std::vector<double> mu = {0.0, 0.01, 0.1, 1.0};
+  const std::vector<double> e = {0.55, 0.60, 0.58, 0.70};  // seed noise: 0.58 < 0.60
+  const DensityTable t = DensityTable::from_measurements(0, 100, mu, e);
+  EXPECT_DOUBLE_EQ(t.e_min(), 0.55);
+  EXPECT_DOUBLE_EQ(t.e_max(), 0.70);
+  EXPECT_EQ(t.e, (std::vector<double>{0.55, 0.60, 0.60, 0.70}));  // made monotone
+  bool cl = true;
+  EXPECT_DOUBLE_EQ(t.mu_for(100.0, cl), 0.0);  // Dr 100 % = e_min = frictionless
+  EXPECT_FALSE(cl);
+  EXPECT_DOUBLE_EQ(t.mu_for(0.0, cl), 1.0);  // Dr 0 % = e_max
+  EXPECT_FALSE(cl);
+  // Dr of the table's point (mu = 0.01, e = 0.60) maps back onto mu = 0.01
+  const double Dr = t.Dr_of(0.60);
+  EXPECT_NEAR(Dr, 100.0 * (0.70 - 0.60) / 0.15, 1e-12);
+  EXPECT_NEAR(t.mu_for(Dr, cl), 0.01, 1e-12);
+  // in between: interpolated in log(mu + 0.002), inside the bracket
+  const double m = t.mu_for(50.0, cl);  // e = 0.625, between 0.60 (mu 0.1) and 0.70 (mu 1)
+  EXPECT_GT(m, 0.1);
+  EXPECT_LT(m, 1.0);
+  // outside the DEM range: the end of the table, flagged
+  EXPECT_DOUBLE_EQ(t.mu_for(150.0, cl), 0.0);
+  EXPECT_TRUE(cl);
+}
+
+TEST(CalibStateMap, FlatTableIsAnError) {
+  EXPECT_THROW(DensityTable::from_measurements(0, 100, {0.0, 1.0}, {0.6, 0.6}), InputError);
+  EXPECT_THROW(DensityTable::from_measurements(0, 100, {0.5, 0.1}, {0.6, 0.7}), InputError);
+}
+
+// ---------------------------------------------------------------- effect registry
+
+TEST(CalibEffects, EverySpecCandidateIsRegisteredOffByDefault) {
+  const Config defaults;
+  for (const char* n : {"hertz", "platen", "viscous", "stiffening", "cohesion"}) {
+    const Effect& e = find_effect(n);
+    ASSERT_FALSE(e.params.empty()) << n;
+    for (const auto& k : e.keys()) {
+      bool known = false;
+      for (const auto& sk : config_schema()) known |= sk.key == k;
+      EXPECT_TRUE(known) << n << ": key " << k;
+    }
+    // the "off" value reproduces the solver's defaults on the effect's keys
+    Config c;
+    EffectContext ctx;
+    ctx.has_rubber = true;
+    std::vector<double> off;
+    for (const auto& p : e.params) off.push_back(p.off);
+    e.apply(c, off, ctx);
+    EXPECT_EQ(c.non_defaults(), defaults.non_defaults()) << n;
+    for (const auto& p : e.params) {
+      EXPECT_LE(p.lo, p.off);
+      EXPECT_GE(p.hi, p.probe);
+      EXPECT_NE(p.probe, p.off) << n << ": the screening probe must switch the effect on";
+    }
+  }
+  EXPECT_THROW(find_effect("magic"), InputError);
+}
+
+TEST(CalibEffects, ParametersMapOntoConfigKeys) {
+  EffectContext ctx;
+  ctx.sigma_ref_kPa = 100;
+  ctx.has_rubber = true;
+  Config c;
+  find_effect("platen").apply(c, {0.4}, ctx);
+  EXPECT_DOUBLE_EQ(c.get_real("effects.platen.mu"), 0.4);
+  find_effect("viscous").apply(c, {0.2}, ctx);
+  EXPECT_DOUBLE_EQ(c.get_real("contact.rr.beta_s"), 0.2);
+  find_effect("cohesion").apply(c, {0.5}, ctx);
+  const double d50 = Psd(c.get_table("sample.sand_psd"), "sand").quantile(0.5);
+  EXPECT_NEAR(c.get_real("effects.cohesion.F"), 0.5 * 100e3 * d50 * d50, 1e-15);
+  find_effect("stiffening").apply(c, {1.0}, ctx);
+  EXPECT_GT(c.get_real("effects.stiffening.c"), 0.0);
+  EXPECT_THROW(find_effect("platen").apply(c, {0.1, 0.2}, ctx), InputError);
+}
+
+TEST(CalibEffects, HertzMatchedToTheLinearStiffnessAtTheReferenceForce) {
+  // the matched Hertz contact has tangent stiffness = linear kn at F = sigma d^2 (law of contact_law.hpp)
+  Config c;
+  EffectContext ctx;
+  ctx.sigma_ref_kPa = 100;
+  find_effect("hertz").apply(c, {1.0}, ctx);
+  EXPECT_TRUE(c.get_bool("effects.hertz.enabled"));
+  const ContactTable t = ContactTable::from_config(c);
+  const ContactParams& p = t[ContactType::SandSand];
+  const double d = Psd(c.get_table("sample.sand_psd"), "sand").quantile(0.5), R = d / 2;
+  const double kn_lin = linear_kn(c.get_real("contact.ss.E_star"), R, 2 * R);
+  const double F = 100e3 * d * d;
+  // g at which the Hertz force is F, then the tangent stiffness there
+  const double g = std::pow(3.0 * F / (4.0 * p.hz_E_eff * std::sqrt(R / 2)), 2.0 / 3.0);
+  ContactGeom geo{Vec3(1, 0, 0), g, R, 2 * R, R / 2, 1e-6};
+  ContactHistory h;
+  const ContactOutput o = contact_law<true>(p, geo, ContactKinematics{Vec3::Zero(), Vec3::Zero()}, 1e-7, h);
+  EXPECT_NEAR(o.Fn, F, 1e-9 * F);
+  EXPECT_NEAR(o.kn, kn_lin, 1e-9 * kn_lin);
+}
+
+TEST(CalibEffects, StiffeningAndCohesionLawsAsInSpec8) {
+  ContactParams p;
+  p.E_star = 1e6;
+  const double R = 2e-3, g = 1e-4;
+  ContactGeom geo{Vec3(1, 0, 0), g, R, 2 * R, R / 2, 1e-5};
+  ContactKinematics k{Vec3::Zero(), Vec3::Zero()};
+  ContactHistory h;
+  const double kn = linear_kn(p.E_star, R, 2 * R);
+  EXPECT_NEAR(contact_law<true>(p, geo, k, 1e-7, h).Fn, kn * g, 1e-12);
+  p.stiff_c = 3.0;
+  p.stiff_m = 2.0;
+  EXPECT_NEAR(contact_law<true>(p, geo, k, 1e-7, h).Fn, kn * g * (1 + 3.0 * std::pow(g / (R / 2), 2)), 1e-12);
+  // cohesion: a contact in tension holds down to -Fc
+  ContactParams q;
+  q.E_star = 1e6;
+  q.cohesion_F = 0.01;
+  geo.g = -1e-9;
+  EXPECT_TRUE(contact_active(q, geo, true));
+  EXPECT_FALSE(contact_active(q, geo, false));
+  geo.g = -1.0;
+  EXPECT_FALSE(contact_active(q, geo, true));
+}
+
+// ---------------------------------------------------------------- diagnosis and optimiser
+
+TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
+  // residual = base direction + 0.7 x effect direction + noise: a base refit removes the first, the
+  // effect explains the rest; an effect parallel to the base direction explains nothing extra.
+  const int n = 60;
+  std::mt19937 g(3);
+  std::normal_distribution<double> nd(0, 1);
+  std::vector<double> jb(n), se(n), par(n), r0(n);
+  for (int i = 0; i < n; ++i) {
+    const double x = i / double(n - 1);
+    jb[i] = 1.0;           // offset (a base parameter)
+    se[i] = x * x - 0.33;  // curvature (the effect)
+    par[i] = 2.0;          // parallel to the base direction
+    r0[i] = 0.5 * jb[i] - 0.7 * se[i] + 0.01 * nd(g);
+  }
+  std::vector<std::vector<double>> per_seed(3, r0);
+  for (auto& v : per_seed)
+    for (auto& x : v) x += 0.01 * nd(g);
+  std::vector<int> blocks(n, 0);
+  const NoiseModel noise = estimate_noise(per_seed, blocks, 1);
+  EXPECT_EQ(noise.n, n);
+  EXPECT_GT(noise.block_sd[0], 0.003);
+  EXPECT_LT(noise.block_sd[0], 0.03);
+  const ScreenResult s = screen_effect(r0, {jb}, se, 0.0, 5.0, false, noise, 1, "aic");
+  EXPECT_NEAR(s.delta_e, 0.7, 0.05);
+  EXPECT_GT(s.frac_explained, 0.95);
+  EXPECT_GT(s.penalised, 0.0);
+  const ScreenResult sp = screen_effect(r0, {jb}, par, 0.0, 5.0, false, noise, 1, "aic");
+  EXPECT_LT(sp.frac_explained, 1e-6);
+  EXPECT_LT(sp.penalised, 0.0);
+  // the wrong sign: an effect that can only add curvature the residual does not want
+  std::vector<double> neg(se);
+  for (auto& x : neg) x = -x;
+  const ScreenResult sw = screen_effect(r0, {jb}, neg, 0.0, 5.0, false, noise, 1, "aic");
+  EXPECT_TRUE(sw.wrong_sign);
+  EXPECT_NEAR(sw.gain, 0.0, 1e-12);
+}
+
+TEST(CalibOptimiser, BobyqaFindsTheMinimumOfABoundedQuadratic) {
+  ParamSpace sp;
+  FreeParam a;
+  a.key = "a";
+  a.lo = 1e6;
+  a.hi = 1e9;
+  a.log = true;
+  FreeParam b;
+  b.key = "b";
+  b.lo = 0;
+  b.hi = 1;
+  sp.p = {a, b};
+  auto f = [](const std::vector<double>& x) {
+    const double u = std::log10(x[0]) - 7.5, v = x[1] - 0.3;
+    return u * u + 4 * v * v;
+  };
+  const OptResult r = minimize_bobyqa(f, sp, {1e8, 0.8}, 60, 0.2, 1e-4);
+  EXPECT_NEAR(std::log10(r.x[0]), 7.5, 0.02);
+  EXPECT_NEAR(r.x[1], 0.3, 0.01);
+  EXPECT_LE(r.evals, 60);
+  EXPECT_EQ(r.trace_J.size(), static_cast<std::size_t>(r.evals));
+}
+
+// ---------------------------------------------------------------- config
+
+TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
+  EXPECT_NO_THROW(CalibConfig::from_string("[objective]\nw_q = 2.0\n[solver.sample]\nscale = 0.3\n"));
+  const CalibConfig c = CalibConfig::from_string("[objective]\nw_v = 0.5\n[solver.sample]\nscale = 0.3\n");
+  EXPECT_DOUBLE_EQ(c.w_v, 0.5);
+  EXPECT_DOUBLE_EQ(c.base_solver_config().get_real("sample.scale"), 0.3);
+  auto msg = [](const std::string& t) {
+    try {
+      CalibConfig::from_string(t, "c.toml");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(msg("[objective]\nwq = 1\n").find("unknown calibration key 'objective.wq'"), std::string::npos);
+  EXPECT_NE(msg("[objective]\nw_q = -1\n").find("objective.w_q"), std::string::npos);
+  EXPECT_NE(msg("[solver.sample]\nscal = 1\n").find("scal"), std::string::npos);
+  EXPECT_NE(msg("[diagnosis]\ncriterion = \"xyz\"\n").find("aic or bic"), std::string::npos);
+}
