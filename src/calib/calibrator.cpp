@@ -56,6 +56,16 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   if (c.r->evals >= c.maxeval) throw nlopt::forced_stop();
   return std::isfinite(J) ? J : 1e30;
 }
+/// Evaluate the start point exactly (outside NLopt), recorded like any other evaluation.
+void trampoline_start(const std::vector<double>& u, Ctx& c) {
+  const std::vector<double> x = c.s->to_x(u);
+  const double J = (*c.f)(x);
+  c.r->trace_x.push_back(x);
+  c.r->trace_J.push_back(J);
+  c.r->J = J;
+  c.r->x = x;
+  ++c.r->evals;
+}
 }  // namespace
 
 OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
@@ -72,12 +82,21 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
     return r;
   }
   std::vector<double> u = space.to_u(x0);
-  // BOBYQA needs the start at least rho_begin inside the box for its first interpolation set
+  // The start itself is evaluated first and competes for the best point: NLopt's BOBYQA moves a start
+  // that lies closer than rho_begin to a bound before its first evaluation, and a recalibration must
+  // never end worse than the point it started from.
+  Ctx c{&f, &space, &r, maxeval, nullptr};
+  {
+    trampoline_start(u, c);
+    if (r.evals >= maxeval) {
+      r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
+      return r;
+    }
+  }
   const double rb = std::min(rho_begin, 0.49);
   nlopt::opt o(nlopt::LN_BOBYQA, static_cast<unsigned>(n));
   o.set_lower_bounds(std::vector<double>(n, 0.0));
   o.set_upper_bounds(std::vector<double>(n, 1.0));
-  Ctx c{&f, &space, &r, maxeval, nullptr};
   o.set_min_objective(trampoline, &c);
   o.set_initial_step(rb);
   o.set_xtol_abs(rho_end);

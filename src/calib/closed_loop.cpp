@@ -82,6 +82,9 @@ struct Model {
   }
 };
 
+/// A density table is measured per (rubber content by mass [%], preparation stress [kPa]).
+using TableKey = std::pair<double, double>;
+
 struct TestInfo {
   const LabTest* lab = nullptr;
   TestTarget target;
@@ -90,6 +93,9 @@ struct TestInfo {
   double mu_prep = 0.01;
   bool clamped = false;
   bool cal = false, val = false;
+  /// The stress the test is prepared (isotropically compressed) to: sigma3, or the first level of an isotropic test.
+  double prep_sigma() const { return target.shear ? lab->sigma3_kPa : target.grid.front(); }
+  TableKey table_key() const { return {lab->rubber_pct, prep_sigma()}; }
 };
 
 struct Resolved {
@@ -183,18 +189,20 @@ class Core {
     return r;
   }
 
-  /// Measure the density tables (one per rubber content) at model m. Collective.
-  std::map<double, DensityTable> density_tables(SimRunner& run, const std::set<double>& rcs, double sigma,
-                                                const Model& m) const {
+  /// Measure the density tables, one per (rubber content, preparation stress): each test is prepared
+  /// to its relative density AT ITS OWN confining stress. Collective.
+  std::map<TableKey, DensityTable> density_tables(SimRunner& run, const std::set<TableKey>& keys, const Model& m) const {
     std::vector<SimRequest> rq;
-    for (double rc : rcs)
+    for (const auto& [rc, sigma] : keys)
       for (double mu : cc_.mu_prep)
         for (long s : cc_.mapping_seeds) rq.push_back(prep_request(rc, sigma, mu, s, m));
-    log("density mapping: " + std::to_string(rq.size()) + " preparation runs at sigma_ref = " + num(sigma) + " kPa");
+    log("density mapping: " + std::to_string(rq.size()) + " preparation runs (" + std::to_string(keys.size()) +
+        " rubber content x stress pair(s))");
     const std::vector<SimResult> res = run.run(rq);
-    std::map<double, DensityTable> out;
+    std::map<TableKey, DensityTable> out;
     std::size_t k = 0;
-    for (double rc : rcs) {
+    for (const auto& key : keys) {
+      const auto& [rc, sigma] = key;
       std::vector<double> e;
       for (std::size_t i = 0; i < cc_.mu_prep.size(); ++i) {
         double s = 0;
@@ -206,7 +214,7 @@ class Core {
         }
         e.push_back(s / n);
       }
-      out[rc] = DensityTable::from_measurements(rc, sigma, cc_.mu_prep, e);
+      out[key] = DensityTable::from_measurements(rc, sigma, cc_.mu_prep, e);
     }
     return out;
   }
@@ -274,7 +282,8 @@ class Loop : public Core {
       if (cal ? tests_[i].cal : tests_[i].val) v.push_back(static_cast<int>(i));
     return v;
   }
-  Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, Json& trace);
+  Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, double rho_begin,
+                  Json& trace);
   Json structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const;
   void write_report(const std::string& dir, const Json& rep, const std::string& md) const;
 
@@ -466,7 +475,8 @@ void Loop::plan() {
   for (const auto& t : tests_) request(t, m0, c.seeds.front(), "");
 }
 
-Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, Json& trace) {
+Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval,
+                      double rho_begin, Json& trace) {
   Model m = start;
   for (const auto& st : stages) {
     ParamSpace sp;
@@ -496,7 +506,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     };
     log("stage " + st.name + ": BOBYQA over " + std::to_string(sp.size()) + " parameter(s) on " +
         std::to_string(st.tests.size()) + " test(s), at most " + std::to_string(maxeval) + " evaluations");
-    const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, cc_.rho_begin, cc_.rho_end);
+    const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, rho_begin, std::min(cc_.rho_end, 0.5 * rho_begin));
     for (std::size_t i = 0; i < r.x.size(); ++i) {
       if (sp.p[i].key.rfind("effect:", 0) == 0)
         m.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = r.x[i];
@@ -627,18 +637,18 @@ int Loop::run() {
   const std::vector<int> cal = indices(true), val = indices(false);
 
   // ---- 1. lab state -> DEM state
-  std::set<double> rcs;
-  for (const auto& t : tests_) rcs.insert(t.lab->rubber_pct);
-  const std::map<double, DensityTable> tables = density_tables(run, rcs, sigma_ref_, m0);
+  std::set<TableKey> tkeys;
+  for (const auto& t : tests_) tkeys.insert(t.table_key());
+  const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, m0);
   for (auto& t : tests_) {
-    const DensityTable& tb = tables.at(t.lab->rubber_pct);
+    const DensityTable& tb = tables.at(t.table_key());
     t.mu_prep = tb.mu_for(t.Dr_lab, t.clamped);
   }
 
   // ---- 2. calibration of the base model (staged)
   Json rep = Json::object();
   Json traces = Json::array();
-  const Model base = calibrate(run, m0, stages_, c.maxeval, traces);
+  const Model base = calibrate(run, m0, stages_, c.maxeval, c.rho_begin, traces);
 
   // ---- 3. evaluation and diagnosis at the calibrated point
   std::vector<long> all_seeds = c.seeds;
@@ -760,7 +770,15 @@ int Loop::run() {
     joint.name = "with-" + winner->e->name;
     joint.tests = cal;
     joint.params = base_params_;
+    // start from the confirmed Gauss-Newton point when it improved on the base model, else from the
+    // calibrated base parameters with the effect at its screened value
     Model start = winner->point;
+    if (!(winner->J_conf < E0.J)) {
+      const std::vector<double> ev = start.ev;
+      start = base;
+      start.effect = winner->e;
+      start.ev = ev;
+    }
     for (std::size_t i = 0; i < winner->e->params.size(); ++i) {
       const EffectParam& p = winner->e->params[i];
       if (p.discrete) {
@@ -775,8 +793,8 @@ int Loop::run() {
       fp.x0 = start.ev[i];
       joint.params.push_back(fp);
     }
-    // start from whichever of the confirmed point and the base point with the effect is better
-    final_model = calibrate(run, start, {joint}, c.recalibrate_maxeval, traces2);
+    // from a confirmed point near the optimum: half the first trust radius
+    final_model = calibrate(run, start, {joint}, c.recalibrate_maxeval, 0.5 * c.rho_begin, traces2);
   }
 
   // ---- 5. errors before and after, calibration and validation, and Table 2 (the starting values)
@@ -816,7 +834,8 @@ int Loop::run() {
     sj["iso_epsv_pct"] = scales_.e;
     rep["scales"] = sj;
     Json mj = Json::array();
-    for (const auto& [rc, tb] : tables) {
+    for (const auto& [key, tb] : tables) {
+      const double rc = key.first;
       Json t = Json::object();
       t["rubber_pct"] = rc;
       t["sigma_kPa"] = tb.sigma_kPa;
@@ -851,7 +870,7 @@ int Loop::run() {
         if (ids[k] == static_cast<int>(i) && !ev.empty()) {
           const SimResult* s = &ev[1].sim(k, 0);
           x["e_dem"] = s->e_iso;
-          x["Dr_dem_pct"] = tables.at(t.lab->rubber_pct).Dr_of(s->e_iso);
+          x["Dr_dem_pct"] = tables.at(t.table_key()).Dr_of(s->e_iso);
           x["n_particles"] = s->n_particles;
           x["inertial_number_mean"] = s->inertial_number;
         }
@@ -980,8 +999,9 @@ int Loop::run() {
        << base_.get_real("shear.inertial_number") << ", seeds " << join([&] { std::vector<std::string> v; for (long s : c.seeds) v.push_back(std::to_string(s)); return v; }(), ", ")
        << ". Each test's relative density is mapped onto the DEM material's own void-ratio range (e_min from "
           "frictionless isotropic compression, e_max from compression at mu_prep = "
-       << c.mu_prep.back() << "), and the preparation friction reaching it is interpolated from the measured table:\n\n";
-    for (const auto& [rc, tb] : tables) {
+       << c.mu_prep.back() << "), measured per rubber content and preparation stress, and the preparation friction reaching it at the test's own stress is interpolated from that table:\n\n";
+    for (const auto& [key, tb] : tables) {
+      const double rc = key.first;
       md << "RC " << num(rc, 3) << " % (at " << num(tb.sigma_kPa) << " kPa): e_min^DEM = " << fixed(tb.e_min(), 4)
          << ", e_max^DEM = " << fixed(tb.e_max(), 4) << "; table mu_prep -> e: ";
       for (std::size_t i = 0; i < tb.mu.size(); ++i) md << (i ? ", " : "") << num(tb.mu[i], 3) << " -> " << fixed(tb.e[i], 4);
@@ -999,7 +1019,7 @@ int Loop::run() {
          << to_string(t.lab->type) << " | " << num(t.lab->sigma3_kPa) << " | " << num(t.lab->rubber_pct, 3) << " | "
          << fixed(t.Dr_lab, 1) << (t.Dr_default ? " (default)" : "") << " | " << num(t.mu_prep, 3)
          << (t.clamped ? " (end of table)" : "") << " | " << fixed(e, 4) << " | "
-         << fixed(tables.at(t.lab->rubber_pct).Dr_of(e), 1) << " |\n";
+         << fixed(tables.at(t.table_key()).Dr_of(e), 1) << " |\n";
     }
     md << "\n## Errors\n\nJ = sqrt(mean over tests of E_t^2), E_t the weighted normalised RMSE of q/sigma3 and eps_v "
           "(isotropic tests: of eps_v(p)); scales: q/sigma3 "
@@ -1150,27 +1170,30 @@ int Synth::run() {
   if (!err.empty()) throw InputError(err);
   SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
   // the "lab" prepares its specimens with the true material: its own density table
-  const std::map<double, DensityTable> tables = density_tables(run, {base_.get_real("sample.rubber_content_pct")}, ectx_.sigma_ref_kPa, truth_);
-  const DensityTable& tb = tables.begin()->second;
   std::vector<LabTest> labs;
   std::vector<TestInfo> tests;
   make_tests(labs, tests);
+  std::set<TableKey> tkeys;
+  for (const auto& t : tests) tkeys.insert(t.table_key());
+  const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, truth_);
   std::vector<SimRequest> rq;
   const long sample_seed = 1000 + c.syn_seed;  // the lab specimen is not any of the loop's samples
   for (std::size_t i = 0; i < tests.size(); ++i) {
     bool cl = false;
-    tests[i].mu_prep = tb.mu_for(*labs[i].Dr0_pct, cl);
+    tests[i].mu_prep = tables.at(tests[i].table_key()).mu_for(*labs[i].Dr0_pct, cl);
     rq.push_back(request(tests[i], truth_, sample_seed, "truth"));
   }
   log("synthesizing " + std::to_string(rq.size()) + " test(s)" + (effect_ ? " with an undeclared effect" : ""));
   const std::vector<SimResult> res = run.run(rq);
+  // every rank holds every result: fail on all of them together (no rank left waiting)
+  for (std::size_t i = 0; i < res.size(); ++i)
+    if (!res[i].ok) throw NumericalError("synthetic test " + labs[i].id + " failed: " + res[i].error);
   if (world_.is_master()) {
     std::mt19937_64 g(static_cast<std::uint64_t>(c.syn_seed));
     std::normal_distribution<double> nd(0.0, 1.0);
     std::ofstream man(o_.out + "/tests.csv");
     man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type\n";
     for (std::size_t i = 0; i < res.size(); ++i) {
-      if (!res[i].ok) throw NumericalError("synthetic test " + labs[i].id + " failed: " + res[i].error);
       const std::string file = labs[i].id + ".csv";
       man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ",TC\n";
       std::ofstream f(o_.out + "/" + file);

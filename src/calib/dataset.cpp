@@ -341,8 +341,6 @@ Dataset read_dataset(const std::string& folder, const std::string& manifest, Den
   const Column c_rc = find_quantity(t, "rubber_content", Dim::Strain);
   const Column c_rv = find_quantity(t, "rubber_volume", Dim::Strain);
   const int c_type = t.column("test_type"), c_role = t.column("role");
-  if (c_e0.index < 0 && c_dr.index < 0)
-    throw DataError(ds.manifest + ": needs a column 'e0' or 'Dr0_pct' (the density of each test)");
   if (c_rc.index >= 0 && c_rv.index >= 0)
     throw DataError(ds.manifest + ": give the rubber content either by mass (rubber_content_pct) or by volume "
                     "(rubber_volume_pct), not both");
@@ -408,7 +406,8 @@ Dataset read_dataset(const std::string& folder, const std::string& manifest, Den
         throw DataError(where(t, r, "nominal_sigma3_kPa") + ": a shear test needs its confining stress");
       read_shear_curve(lt);
       if (!lt.e0 && !lt.Dr0_pct)
-        throw DataError(where(t, r, "") + ": test " + lt.id + " gives neither e0 nor Dr0_pct");
+        throw DataError(where(t, r, "") + ": shear test " + lt.id + " needs its density: a column 'e0' or 'Dr0_pct' "
+                        "with a value in this row (isotropic tests may leave it out: the curve's first void ratio)");
     }
     if (!(lt.sigma3_kPa > 0)) throw DataError(where(t, r, "nominal_sigma3_kPa") + ": must be positive");
     // per-test e_max / e_min (mixtures have their own) override the index properties

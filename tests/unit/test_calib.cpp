@@ -66,7 +66,7 @@ TEST(CalibDataset, ReadsKfsAsShipped) {
   EXPECT_DOUBLE_EQ(*ds.relative_density_pct(t), 62.9);
   EXPECT_DOUBLE_EQ(*ds.index_value("e_max"), 1.054);
   EXPECT_DOUBLE_EQ(*ds.index_value("e_min"), 0.677);
-  EXPECT_EQ(t.eps1_pct.size(), 478u);  // 479 data rows, strictly increasing
+  EXPECT_EQ(t.eps1_pct.size(), 477u);  // 479 data rows, two repeat an earlier strain (dropped)
   for (const auto& lt : ds.tests)
     for (std::size_t i = 1; i < lt.eps1_pct.size(); ++i) ASSERT_GT(lt.eps1_pct[i], lt.eps1_pct[i - 1]) << lt.id;
   // the same content gives the same fingerprint
@@ -98,7 +98,7 @@ TEST(CalibDataset, UnitsFromColumnSuffix) {
 
 TEST(CalibDataset, IsotropicTestsAndRubberByVolume) {
   TmpDir d("iso");
-  d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,rubber_volume_pct,test_type\nR20,r.csv,25,20,ISO\n");
+  d.write("tests.csv", "test_id,file,nominal_sigma3_kPa,rubber_volume_pct,test_type\nR20,r.csv,25,20,ISO\n");  // no e0 column
   d.write("r.csv", "p_kPa,void_ratio\n25,0.75\n50,0.74\n40,0.745\n100,0.72\n200,0.70\n");
   const Dataset ds = read_dataset(d.str());
   const LabTest& t = ds.tests[0];
