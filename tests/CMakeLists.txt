@@ -104,11 +104,11 @@ add_test(NAME calib_bad_input
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/calib_bad_input.py
           --exe $<TARGET_FILE:dem_calibrate> --work ${CMAKE_CURRENT_BINARY_DIR}/calib_bad_input)
 set_tests_properties(calib_bad_input PROPERTIES LABELS "badinput;calibration" ENVIRONMENT "${DEM_REG_ENV}")
-add_test(NAME calib_undeclared_platen
+add_test(NAME calib_undeclared_cohesion
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
           --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2
           --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
-          --effect platen --param platen.mu --value 0.5
-          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_undeclared_platen)
-set_tests_properties(calib_undeclared_platen PROPERTIES LABELS "calibration" PROCESSORS 2
+          --effect cohesion --param cohesion.f --value 1.0
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_undeclared_cohesion)
+set_tests_properties(calib_undeclared_cohesion PROPERTIES LABELS "calibration" PROCESSORS 2
   ENVIRONMENT "${DEM_REG_ENV}")

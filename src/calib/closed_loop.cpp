@@ -751,7 +751,9 @@ int Loop::run() {
   }
   const Cand* winner = nullptr;
   for (const auto& cd : cands)
-    if (cd.confirmed && cd.pen_conf > 0 && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
+    // a winner must beat the noise (whitened, penalised) AND lower the objective itself: whitening
+    // weights blocks by their seed scatter, and a step can lower that sum while J rises
+    if (cd.confirmed && cd.pen_conf > 0 && cd.J_conf < E0.J && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
   std::string verdict;
   if (winner) {
     verdict = "the residual points to '" + winner->e->name + "' (" + winner->e->title + "): confirmed " + c.criterion +
