@@ -720,31 +720,38 @@ int Loop::run() {
   std::vector<std::size_t> order(cands.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cands[a].s.penalised > cands[b].s.penalised; });
-  // confirm the best few with the solver at their Gauss-Newton points
+  // confirm the best few with the solver along their Gauss-Newton steps: the linearisation can
+  // overshoot a strongly nonlinear effect, so each candidate is run at the full and at half the step
+  // (a damped Gauss-Newton step; a switch keeps its value) and the better of the two counts
+  const double kSteps[2] = {1.0, 0.5};
   std::vector<Model> conf_models;
   std::vector<std::size_t> conf_idx;
   for (std::size_t r = 0; r < order.size() && static_cast<int>(conf_idx.size()) < c.confirm_top; ++r) {
     Cand& cd = cands[order[r]];
     if (!(cd.s.gain > 0)) continue;
-    std::vector<double> u = ub;
-    for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + cd.s.delta_b[j], 0.0, 1.0);
-    Model mc = base;
-    const std::vector<double> xc = sp.to_x(u);
-    for (std::size_t i = 0; i < xc.size(); ++i) mc.set(sp.p[i].key, xc[i]);
-    mc.effect = cd.e;
-    mc.ev = {std::clamp(cd.e->params[0].off + cd.s.delta_e, cd.e->params[0].lo, cd.e->params[0].hi)};
-    cd.point = mc;
-    conf_models.push_back(mc);
+    for (double a : kSteps) {
+      std::vector<double> u = ub;
+      for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + a * cd.s.delta_b[j], 0.0, 1.0);
+      Model mc = base;
+      const std::vector<double> xc = sp.to_x(u);
+      for (std::size_t i = 0; i < xc.size(); ++i) mc.set(sp.p[i].key, xc[i]);
+      mc.effect = cd.e;
+      const EffectParam& ep = cd.e->params[0];
+      mc.ev = {std::clamp(ep.off + (ep.discrete ? 1.0 : a) * cd.s.delta_e, ep.lo, ep.hi)};
+      conf_models.push_back(mc);
+    }
     conf_idx.push_back(order[r]);
   }
   if (!conf_models.empty()) {
-    log("confirming " + std::to_string(conf_models.size()) + " candidate(s) with the solver");
+    log("confirming " + std::to_string(conf_idx.size()) + " candidate(s) with the solver (full and half step)");
     const std::vector<Eval> ce = evaluate(run, tests_, conf_models, cal, c.seeds, "confirm");
     for (std::size_t k = 0; k < conf_idx.size(); ++k) {
       Cand& cd = cands[conf_idx[k]];
+      const std::size_t best = ce[2 * k + 1].J < ce[2 * k].J ? 2 * k + 1 : 2 * k;
       cd.confirmed = true;
-      cd.J_conf = ce[k].J;
-      cd.ssr_conf = whitened_ssr(stacked(ce[k].mean, c), noise);
+      cd.point = conf_models[best];
+      cd.J_conf = ce[best].J;
+      cd.ssr_conf = whitened_ssr(stacked(ce[best].mean, c), noise);
       cd.dchi2_conf = (ssr0 - cd.ssr_conf) * noise.n_eff / noise.n;
       cd.pen_conf = cd.dchi2_conf - penalty(static_cast<int>(cd.e->params.size()), noise, c.criterion);
     }
@@ -760,7 +767,13 @@ int Loop::run() {
               " gain " + num(winner->pen_conf, 4) + " noise units, J " + fixed(E0.J, 4) + " -> " + fixed(winner->J_conf, 4) +
               " before recalibration";
   } else {
-    verdict = "no candidate beats the noise: no effect is added";
+    std::string raised;
+    for (const auto& cd : cands)
+      if (cd.confirmed && cd.pen_conf > 0 && !(cd.J_conf < E0.J))
+        raised += (raised.empty() ? "" : ", ") + cd.e->name + " (J " + fixed(E0.J, 4) + " -> " + fixed(cd.J_conf, 4) + ")";
+    verdict = raised.empty() ? "no candidate beats the noise: no effect is added"
+                             : "no effect is added: no candidate beats the noise while lowering J; " + raised +
+                                   " lowered the noise-whitened residual but raised J";
   }
   log("diagnosis: " + verdict);
 
