@@ -47,3 +47,17 @@ add_test(NAME regression_figures
 set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 add_subdirectory(peer)
+
+# sweep/: parameter sweeps as batch jobs (issue 6): expansion, the job scripts' skip/resume and
+# signal -> checkpoint -> restart logic (compared bit for bit with an uninterrupted run), and a
+# two-task array job on a real single-node SLURM (label "slurm"; installs slurm-wlm and munge with
+# apt-get when missing; skipped, return code 77, only when that is impossible).
+set(DEM_SWEEP_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+add_test(NAME sweep_expand
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_expand.py --repo ${CMAKE_SOURCE_DIR}
+          --dem $<TARGET_FILE:dem_triaxial> --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_expand)
+set_tests_properties(sweep_expand PROPERTIES LABELS "sweep" ENVIRONMENT "${DEM_SWEEP_ENV}")
+add_test(NAME sweep_restart
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_restart.py --repo ${CMAKE_SOURCE_DIR}
+          --dem $<TARGET_FILE:dem_triaxial> --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_restart)
+set_tests_properties(sweep_restart PROPERTIES LABELS "sweep" PROCESSORS 2 ENVIRONMENT "${DEM_SWEEP_ENV}")

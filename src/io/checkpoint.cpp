@@ -83,7 +83,7 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, cons
   std::vector<char> ts_bytes;
   if (comm.is_master()) ts_bytes = series.to_bytes();
   std::vector<std::uint8_t> ts(ts_bytes.begin(), ts_bytes.end());
-  cs.add(fnv1a(ts.data(), ts.size()));
+  if (comm.is_master()) cs.add(fnv1a(ts.data(), ts.size()));  // the time series is on rank 0 only: hash it once
   const long cs_lo = comm.sum(cs.lo), cs_hi = comm.sum(cs.hi);
 
   const std::string tmp = path + ".tmp";

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -65,6 +66,18 @@ ContactTable stage_table(const Config& cfg, const std::string& stage) {
     t[ContactType::RubberRubber].mu = cfg.get_real("isotropic.mu_rr");
   }
   return t;
+}
+
+/// Solid volume of the particles at full size, summed in global-id order with one expression, so a
+/// restarted run (particles in checkpoint order, any rank count) gets the same bits as the original.
+double solid_volume(const std::vector<Simulation::InitialParticle>& parts) {
+  std::vector<std::pair<ParticleId, double>> r;
+  r.reserve(parts.size());
+  for (const auto& p : parts) r.emplace_back(p.id, p.radius0);
+  std::sort(r.begin(), r.end());
+  double v = 0;
+  for (const auto& [id, R] : r) v += 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  return v;
 }
 
 bool holds_results(const std::string& dir) {
@@ -141,8 +154,8 @@ void TriaxialTest::setup_new() {
     p.x = g.x;
     p.v = p.w = Vec3::Zero();
     parts.push_back(p);
-    solid_volume_full_ += 4.0 / 3.0 * std::numbers::pi * g.radius * g.radius * g.radius;
   }
+  solid_volume_full_ = solid_volume(parts);
   n_particles_ = static_cast<long>(parts.size());
   if (comm_.is_master() && !opt_.quiet) {
     std::printf("[dem] sample: %s\n", smp.describe().c_str());
@@ -199,7 +212,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   w.pos = d.meta.wall_pos;
   w.vel = d.meta.wall_vel;
   n_particles_ = static_cast<long>(d.particles.size());
-  for (const auto& p : d.particles) solid_volume_full_ += 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius0, 3);
+  solid_volume_full_ = solid_volume(d.particles);
   sim_->initialize(d.particles, w, d.meta.growth);
   sim_->install_history(d.pairs, d.walls);
   sim_->set_clock(d.meta.step, d.meta.time);

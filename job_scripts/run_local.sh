@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Local runner: works through an expanded sweep (tools/sweep.py expand) on one machine, N tests at
+# a time with R MPI ranks each, with the skip/resume logic of job_scripts/run_one.sh (finished tests
+# are skipped, interrupted ones resume from their newest checkpoint). Stop it with Ctrl-C or
+# SIGTERM: every running test writes a checkpoint and halts; run the same command again to go on.
+#
+#   job_scripts/run_local.sh SWEEPDIR [-j N] [-n RANKS] [--only NAME,NAME|INDEX,...] [--dem BIN]
+#
+#   -j N       tests at a time (default 1)
+#   -n RANKS   MPI ranks per test (default 1; 1 rank runs without mpirun)
+#   --only     a comma-separated subset (names or 0-based indices), in that order
+#   --dem BIN  dem_triaxial binary (else DEM_BIN, else build-release/bin, build/bin)
+# Other DEM_* variables of run_one.sh pass through. Exit 0 when every selected test is complete,
+# 3 when stopped (tests halted with checkpoints), 1 when a test failed.
+set -u
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+[ $# -ge 1 ] || usage
+sweep="$1"; shift
+jobs_n=1; ranks=1; only=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    -j) jobs_n="$2"; shift 2 ;;
+    -n) ranks="$2"; shift 2 ;;
+    --only) only="$2"; shift 2 ;;
+    --dem) export DEM_BIN="$2"; shift 2 ;;
+    -h|--help) usage ;;
+    *) echo "run_local: unknown argument '$1'" >&2; usage ;;
+  esac
+done
+[ -f "$sweep/tests.txt" ] || { echo "run_local: $sweep/tests.txt missing (tools/sweep.py expand first)" >&2; exit 2; }
+export DEM_RANKS="$ranks"
+if [ -n "$only" ]; then IFS=, read -r -a list <<< "$only"; else mapfile -t list < "$sweep/tests.txt"; fi
+
+stopping=0
+declare -A running=()   # pid -> test
+stop() {
+  stopping=1
+  echo "[run_local] stopping: asking ${#running[@]} running test(s) to checkpoint" >&2
+  for pid in "${!running[@]}"; do kill -USR1 "$pid" 2>/dev/null; done
+}
+trap stop INT TERM USR1
+
+n_ok=0; n_halt=0; n_fail=0
+reap() {  # wait for one test to end (a trapped signal interrupts the wait: then just return)
+  local pid=""
+  wait -n -p pid "${!running[@]}"
+  [ -z "$pid" ] && return 0
+  kill -0 "$pid" 2>/dev/null && return 0   # the wait was interrupted by a signal: still running
+  wait "$pid"                               # its real exit status (bash keeps it)
+  local rc=$?
+  case "$rc" in
+    0) n_ok=$((n_ok + 1)) ;;
+    3) n_halt=$((n_halt + 1)) ;;
+    *) n_fail=$((n_fail + 1)); echo "[run_local] ${running[$pid]}: exit $rc" >&2 ;;
+  esac
+  unset "running[$pid]"
+}
+t0=$(date +%s)
+for t in "${list[@]}"; do
+  [ -z "$t" ] && continue
+  while [ "${#running[@]}" -ge "$jobs_n" ]; do reap; done
+  [ "$stopping" -eq 1 ] && break
+  "$here/run_one.sh" "$sweep" "$t" &
+  running[$!]="$t"
+done
+while [ "${#running[@]}" -gt 0 ]; do reap; done
+echo "[run_local] $n_ok complete, $n_halt halted, $n_fail failed in $(( $(date +%s) - t0 )) s"
+/usr/bin/python3 "$here/../tools/sweep.py" status "$sweep" | tail -n 1
+[ "$n_fail" -gt 0 ] && exit 1
+{ [ "$n_halt" -gt 0 ] || [ "$stopping" -eq 1 ]; } && exit 3
+exit 0

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# One SLURM array task = one test of an expanded sweep (submitted by job_scripts/submit_slurm.sh,
+# which gives the #SBATCH options on its command line: --array, --ntasks, --time,
+# --signal=B:USR1@LEAD, --requeue, --open-mode=append).
+#
+#   sbatch [options] job_scripts/slurm_task.sh SWEEPDIR
+#
+# The task runs job_scripts/run_one.sh SWEEPDIR $SLURM_ARRAY_TASK_ID (skips a complete test,
+# resumes from the newest checkpoint, else starts). SLURM sends SIGUSR1 to this batch shell LEAD
+# seconds before the time limit (--signal=B:USR1@LEAD; also `scancel --signal=USR1 --batch`); it
+# is passed on to the solver, which checkpoints and exits 3, and the task then requeues itself
+# (scontrol requeue $SLURM_JOB_ID: the same array index runs again and resumes). At most
+# DEM_MAX_REQUEUE (default 50) requeues per task (SLURM_RESTART_COUNT).
+#SBATCH --job-name=dem-sweep
+#SBATCH --requeue
+#SBATCH --open-mode=append
+set -u
+sweep="${1:?usage: sbatch ... slurm_task.sh SWEEPDIR}"
+here="${DEM_JOB_SCRIPTS:-$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)}"  # sbatch copies the script: submit sets it
+idx="${DEM_TEST_INDEX:-${SLURM_ARRAY_TASK_ID:?not an array task (no SLURM_ARRAY_TASK_ID)}}"
+export DEM_RANKS="${DEM_RANKS:-${SLURM_NTASKS:-1}}"
+echo "[slurm_task] job ${SLURM_JOB_ID} (array ${SLURM_ARRAY_JOB_ID:-}_${SLURM_ARRAY_TASK_ID:-}) restart ${SLURM_RESTART_COUNT:-0}" \
+     "on $(hostname): test $idx of $sweep, $DEM_RANKS rank(s), $(date -u +%FT%TZ)"
+
+child=""
+got_signal=0
+forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
+trap forward USR1 TERM INT
+"$here/run_one.sh" "$sweep" "$idx" &
+child=$!
+while kill -0 "$child" 2>/dev/null; do wait "$child"; done
+wait "$child"
+rc=$?
+trap - USR1 TERM INT
+echo "[slurm_task] run_one.sh exited $rc (signal received: $got_signal) at $(date -u +%FT%TZ)"
+if [ "$rc" -eq 3 ]; then
+  restarts="${SLURM_RESTART_COUNT:-0}"
+  if [ "$restarts" -ge "${DEM_MAX_REQUEUE:-50}" ]; then
+    echo "[slurm_task] checkpointed, but $restarts requeues already: not requeued (resubmit to go on)"
+    exit 3
+  fi
+  echo "[slurm_task] checkpointed: requeueing job $SLURM_JOB_ID"
+  scontrol requeue "$SLURM_JOB_ID" || { echo "[slurm_task] scontrol requeue failed" >&2; exit 3; }
+  sleep 5  # slurmctld ends this batch step as it requeues it
+  exit 0
+fi
+exit "$rc"

@@ -1,0 +1,550 @@
+#!/usr/bin/python3
+"""Parameter sweeps of dem_triaxial as batch jobs: expand, status, summarize (issue 6).
+
+usage: /usr/bin/python3 tools/sweep.py expand SWEEP.toml OUTDIR [--set key=value ...] [--dem BIN]
+       /usr/bin/python3 tools/sweep.py status OUTDIR [--unfinished-indices]
+       /usr/bin/python3 tools/sweep.py test-status TESTDIR
+       /usr/bin/python3 tools/sweep.py summarize OUTDIR [--out DIR] [--no-figures]
+
+A SWEEP file is TOML (docs/sweeps.md):
+
+    [sweep]
+    name = "table1"                      # label of the sweep
+    base = "../drivers/configs/x.toml"   # optional base config (relative to the sweep file)
+    name_template = "{paper}"            # optional; see below
+    [fixed]                              # optional: overrides applied to every test
+    "shear.eps1_end_pct" = 15.0
+    [axes]                               # the cartesian product of these lists, first axis outermost
+    "isotropic.sigma0_kPa" = [100.0, 200.0]
+    "sample.rubber_content_pct" = [0.0, 10.0, 30.0]
+    "shear.b" = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+
+Any config key (src/config/schema.cpp; `dem_triaxial --print-config` lists them) may be an axis or
+a fixed value. `expand` writes OUTDIR/<test>/config.toml (the base config, the fixed values, the
+`--set` overrides of the command line, then the axis values, with output.dir = that folder), plus
+OUTDIR/tests.txt (one test name a line, in product order: line k+1 is SLURM array index k),
+OUTDIR/sweep.csv (index, name, axis values), OUTDIR/sweep.toml (the definition as given) and
+OUTDIR/sweep.json (everything, incl. the command-line overrides). With --dem (or a dem_triaxial
+found in build*/bin) every config is validated by `dem_triaxial CONFIG --print-config`.
+
+Test names: name_template may use {paper} (the paper's label: CS-<sigma3>-b<b> for RC = 0,
+RS-<RC>-<sigma3>-b<b> otherwise, e.g. RS-10-100-b0.4), {index} and {<config key>} or
+{<config key>:<format spec>}. The default is {paper} followed by -<key><value> for every axis
+that the paper's label does not show (e.g. RS-10-100-b0.4-seed3 when sample.seed is swept).
+Names must be unique and are checked.
+
+`status` lists each test's status (results.h5 attribute `status`: complete, running, halted ...,
+failed: ...; `none` before its first run), its attempts and wall time (runs.csv, written by
+job_scripts/run_one.sh). `test-status` prints one test's status word (used by the job scripts).
+`summarize` writes OUTDIR/summary/summary.csv and summary.h5 (one row per test: phi_p, eta, eps1
+at the peak, eps_v at 15 %, Zm, strong ratios, strong fabric, <fn>, measured b, wall time ...)
+and runs tools/figures.py on the sweep into OUTDIR/summary/figures.
+"""
+import argparse
+import csv
+import itertools
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+SHEAR_STAGE = 4
+PAPER_AXES = ("isotropic.sigma0_kPa", "sample.rubber_content_pct", "shear.b")
+
+
+# ----------------------------------------------------------------------------- TOML helpers
+
+def flatten(d, prefix=""):
+    """Nested tables -> {'section.key': value} (the schema's dotted key names)."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict):
+            out.update(flatten(v, key))
+        else:
+            out[key] = v
+    return out
+
+
+def toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v) or math.isinf(v):
+            raise ValueError(f"cannot write {v} to a config")
+        r = repr(v)
+        return r if ("." in r or "e" in r or "inf" in r) else r + ".0"
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string is a JSON string for what configs hold
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise ValueError(f"unsupported value {v!r}")
+
+
+def write_toml(flat, path, header=""):
+    sections = {}
+    for key, v in flat.items():
+        sec, _, name = key.rpartition(".")
+        if not sec:
+            raise ValueError(f"config key '{key}' has no section (expected section.key)")
+        sections.setdefault(sec, []).append((name, v))
+    lines = [header.rstrip()] if header else []
+    for sec, items in sections.items():
+        lines.append(f"[{sec}]")
+        lines.extend(f"{n} = {toml_value(v)}" for n, v in items)
+        lines.append("")
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines))
+
+
+def parse_set(s):
+    """--set key=value with a TOML value (bare words are taken as strings)."""
+    if "=" not in s:
+        sys.exit(f"--set {s}: expected key=value")
+    k, v = (x.strip() for x in s.split("=", 1))
+    try:
+        val = tomllib.loads("v = " + v)["v"]
+    except tomllib.TOMLDecodeError:
+        val = v
+    return k, val
+
+
+# ----------------------------------------------------------------------------- names
+
+def num(v):
+    """Numbers as the paper writes them in labels: 100, 10, 0.4, b with one decimal (b0.0)."""
+    if isinstance(v, float) and v.is_integer():
+        return str(int(v))
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
+def paper_label(cfg):
+    rc = float(cfg.get("sample.rubber_content_pct", 0.0))
+    s3 = float(cfg.get("isotropic.sigma0_kPa", 100.0))
+    b = float(cfg.get("shear.b", 0.5))
+    bs = f"{b:.1f}" if round(b, 1) == b else f"{b:g}"
+    return (f"CS-{num(s3)}-b{bs}" if rc == 0 else f"RS-{num(rc)}-{num(s3)}-b{bs}")
+
+
+def default_template(axes):
+    t = "{paper}"
+    for k in axes:
+        if k not in PAPER_AXES:
+            t += "-" + k.rsplit(".", 1)[-1].replace("_", "") + "{" + k + "}"
+    return t
+
+
+def render_name(template, cfg, index):
+    def sub(m):
+        key, spec = m.group(1), m.group(2)
+        if key == "paper":
+            return paper_label(cfg)
+        if key == "index":
+            return format(index, spec) if spec else str(index)
+        if key not in cfg:
+            sys.exit(f"name_template: unknown key '{key}' (not in the config of test {index})")
+        v = cfg[key]
+        return format(v, spec) if spec else num(v)
+    name = re.sub(r"\{([A-Za-z0-9_.]+)(?::([^}]*))?\}", sub, template)
+    if not re.fullmatch(r"[A-Za-z0-9_.+=-]+", name):
+        sys.exit(f"test name '{name}' (from '{template}') must use only letters, digits and _ . + = -")
+    return name
+
+
+# ----------------------------------------------------------------------------- expand
+
+def find_dem(explicit):
+    if explicit:
+        return explicit
+    for b in ("build-release", "build"):
+        p = os.path.join(REPO, b, "bin", "dem_triaxial")
+        if os.access(p, os.X_OK):
+            return p
+    return None
+
+
+def cmd_expand(a):
+    with open(a.sweep, "rb") as fh:
+        spec = tomllib.load(fh)
+    unknown = set(spec) - {"sweep", "fixed", "axes"}
+    if unknown:
+        sys.exit(f"{a.sweep}: unknown table(s) {sorted(unknown)} (expected [sweep], [fixed], [axes])")
+    meta = spec.get("sweep", {})
+    axes = flatten(spec.get("axes", {})) if spec.get("axes") else {}
+    # quoted dotted keys ("shear.b") arrive as one key; bare dotted keys as nested tables: both flatten
+    if not axes:
+        sys.exit(f"{a.sweep}: [axes] is empty")
+    for k, vals in axes.items():
+        if not isinstance(vals, list) or not vals:
+            sys.exit(f"{a.sweep}: axis '{k}' must be a non-empty list")
+    fixed = flatten(spec.get("fixed", {}))
+    sets = dict(parse_set(s) for s in a.set)
+    for k in sets:
+        if k in axes:
+            sys.exit(f"--set {k}: '{k}' is an axis of the sweep; edit the sweep file instead")
+    base = {}
+    base_path = meta.get("base")
+    if base_path:
+        if not os.path.isabs(base_path):
+            base_path = os.path.join(os.path.dirname(os.path.abspath(a.sweep)), base_path)
+        with open(base_path, "rb") as fh:
+            base = flatten(tomllib.load(fh))
+    template = meta.get("name_template") or default_template(axes)
+
+    out = os.path.abspath(a.outdir)
+    if os.path.exists(os.path.join(out, "tests.txt")) and not a.force:
+        old = json.load(open(os.path.join(out, "sweep.json"))) if os.path.exists(os.path.join(out, "sweep.json")) else {}
+        if old.get("fixed") != fixed or old.get("set") != sets or old.get("axes") != axes or old.get("base") != base:
+            sys.exit(f"{out} already holds a different sweep (pass --force to rewrite its configs)")
+    os.makedirs(out, exist_ok=True)
+    dem = None if a.no_validate else find_dem(a.dem)
+
+    keys = list(axes)
+    tests = []
+    for index, combo in enumerate(itertools.product(*(axes[k] for k in keys))):
+        cfg = dict(base)
+        cfg.update(fixed)
+        cfg.update(sets)
+        cfg.update(dict(zip(keys, combo)))
+        name = render_name(template, cfg, index)
+        cfg["output.dir"] = os.path.join(out, name)
+        tests.append((index, name, dict(zip(keys, combo)), cfg))
+    names = [t[1] for t in tests]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        sys.exit(f"name_template '{template}' gives duplicate names: {', '.join(dup)}")
+
+    for index, name, point, cfg in tests:
+        d = os.path.join(out, name)
+        os.makedirs(d, exist_ok=True)
+        header = (f"# test {name} (index {index}) of sweep '{meta.get('name', '')}', expanded by tools/sweep.py from "
+                  f"{os.path.abspath(a.sweep)}\n# axes: " + ", ".join(f"{k} = {num(v)}" for k, v in point.items()) +
+                  "\n# run: job_scripts/run_one.sh " + out + " " + name + "\n")
+        write_toml(cfg, os.path.join(d, "config.toml"), header)
+        if dem:
+            r = subprocess.run([dem, os.path.join(d, "config.toml"), "--print-config"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True, env=dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
+                                                                             OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1"))
+            if r.returncode != 0:
+                sys.exit(f"config of test {name} is invalid:\n{r.stderr.strip()}")
+    with open(os.path.join(out, "tests.txt"), "w") as fh:
+        fh.write("\n".join(names) + "\n")
+    with open(os.path.join(out, "sweep.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["index", "name"] + keys)
+        for index, name, point, _ in tests:
+            w.writerow([index, name] + [point[k] for k in keys])
+    if os.path.abspath(a.sweep) != os.path.join(out, "sweep.toml"):
+        shutil.copyfile(a.sweep, os.path.join(out, "sweep.toml"))
+    with open(os.path.join(out, "sweep.json"), "w") as fh:
+        json.dump({"name": meta.get("name", ""), "definition": os.path.abspath(a.sweep), "base": base,
+                   "base_path": base_path, "fixed": fixed, "set": sets, "axes": axes, "name_template": template,
+                   "tests": names}, fh, indent=1)
+    print(f"{len(tests)} tests in {out} ({' x '.join(str(len(axes[k])) for k in keys)}: {', '.join(keys)})"
+          + (f"; configs validated by {dem}" if dem else "; configs NOT validated (no dem_triaxial found)"))
+    return 0
+
+
+# ----------------------------------------------------------------------------- status
+
+def test_status(d):
+    """'complete', 'running', 'halted ...', 'failed: ...' (results.h5 attribute) or 'none'."""
+    p = os.path.join(d, "results.h5")
+    if not os.path.exists(p):
+        return "none"
+    import h5py
+    try:
+        with h5py.File(p, "r") as f:
+            s = f.attrs.get("status", "unknown")
+    except OSError as e:
+        return f"unreadable: {e}"
+    return s.decode() if isinstance(s, bytes) else str(s)
+
+
+def read_runs(d):
+    p = os.path.join(d, "runs.csv")
+    if not os.path.exists(p):
+        return []
+    with open(p, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def sweep_tests(out):
+    p = os.path.join(out, "tests.txt")
+    if not os.path.exists(p):
+        sys.exit(f"{out}: no tests.txt (expand a sweep first: tools/sweep.py expand SWEEP.toml {out})")
+    return [l.strip() for l in open(p) if l.strip()]
+
+
+def cmd_status(a):
+    out = os.path.abspath(a.outdir)
+    names = sweep_tests(out)
+    unfinished = []
+    counts = {}
+    rows = []
+    for i, n in enumerate(names):
+        st = test_status(os.path.join(out, n))
+        word = st.split(":")[0].split()[0] if st else "none"
+        counts[word] = counts.get(word, 0) + 1
+        runs = read_runs(os.path.join(out, n))
+        wall = sum(float(r["wall_seconds"]) for r in runs if r.get("wall_seconds"))
+        rows.append((i, n, st, len(runs), wall))
+        if word != "complete":
+            unfinished.append(i)
+    if a.unfinished_indices:
+        print(",".join(str(i) for i in unfinished))
+        return 0
+    w = max(len(n) for n in names)
+    print(f"{'idx':>4}  {'test':<{w}}  {'runs':>4}  {'wall_s':>8}  status")
+    for i, n, st, nr, wall in rows:
+        print(f"{i:>4}  {n:<{w}}  {nr:>4}  {wall:>8.1f}  {st}")
+    print("; ".join(f"{v} {k}" for k, v in sorted(counts.items())) + f" (of {len(names)})")
+    return 0
+
+
+def cmd_test_status(a):
+    print(test_status(a.testdir))
+    return 0
+
+
+# ----------------------------------------------------------------------------- summarize
+
+SUMMARY_COLUMNS = [
+    ("index", "position in tests.txt"), ("test", "test name"), ("status", "results.h5 status"),
+    ("sigma3_kPa", "isotropic.sigma0_kPa"), ("RC_pct", "sample.rubber_content_pct"), ("b", "shear.b (nominal)"),
+    ("seed", "sample.seed"), ("scale", "sample.scale (1 = full size)"),
+    ("n_particles", "particles"), ("n_sand", "sand particles"), ("n_rubber", "rubber particles"),
+    ("n_ranks", "MPI ranks of the last run"),
+    ("porosity_0", "porosity at the start of shearing"), ("void_ratio_0", "void ratio at the start of shearing"),
+    ("Zm_0", "Zm at the start of shearing"),
+    ("eps1_end_pct", "eps1 of the last shearing row [%]"), ("short", "1 if the test ended before eps1 = 15 %"),
+    ("phi_p_deg", "peak friction angle = max phi_m_deg over the shearing rows [deg]"),
+    ("eps1_peak_pct", "eps1 at the peak of phi_m [%]"), ("peak_at_end", "1 if the peak is the last row (no peak reached)"),
+    ("eta_peak", "eta = q/p at the peak of phi_m"), ("eta_max", "max eta over the shearing rows"),
+    ("eta_end", "eta at the last row"), ("softening_pct", "100 (phi_p - phi_m(end)) / phi_p: > 0 softening"),
+    ("epsv_15_pct", "eps_v at eps1 = 15 % (interpolated), or at the end if shorter (see 'short') [%]"),
+    ("epsv_min_pct", "min eps_v (max compaction) [%]"),
+    ("Zm_peak", "Zm at the peak"), ("Zm_end", "Zm at the end"), ("Zm_max", "max Zm"),
+    ("Zss_end", "Zss at the end"), ("Zrs_end", "Zrs at the end"), ("Zrr_end", "Zrr at the end"),
+    ("strong_ratio_end", "strong-contact ratio, all contacts, at the end"),
+    ("strong_ratio_ss_end", "sand-sand strong ratio at the end"),
+    ("strong_ratio_rs_end", "rubber-sand strong ratio at the end"),
+    ("strong_ratio_rr_end", "rubber-rubber strong ratio at the end"),
+    ("strong_ratio_rs_mean", "rubber-sand strong ratio, mean over the shearing rows"),
+    ("strong_ratio_rr_mean", "rubber-rubber strong ratio, mean over the shearing rows"),
+    ("strong_ratio_rr_min", "rubber-rubber strong ratio, min over the shearing rows"),
+    ("fabric_strong_dev_peak", "max strong deviatoric fabric over the shearing rows"),
+    ("fabric_strong_dev_end", "strong deviatoric fabric at the end"),
+    ("fabric_strong_1_end", "phi1 of the strong fabric (xx) at the end"),
+    ("fabric_strong_2_end", "phi2 of the strong fabric (yy) at the end"),
+    ("fabric_strong_3_end", "phi3 of the strong fabric (zz) at the end"),
+    ("mean_fn_peak_N", "<fn> at the peak [N]"), ("mean_fn_end_N", "<fn> at the end (eps1 = 15 %) [N]"),
+    ("b_measured", "median measured b over the last 90 % of the shearing rows"),
+    ("inertial_number_max", "max inertial number while shearing"),
+    ("max_overlap_frac_max", "max overlap / smaller radius while shearing"),
+    ("big_overlaps_rr_end", "rubber-rubber contacts overlapping > faults.overlap_report_frac at the end"),
+    ("steps_total", "time steps of the whole test"), ("steps_shear", "time steps of shearing"),
+    ("wall_seconds", "wall time of all runs of this test (runs.csv) [s]"), ("runs", "number of runs (attempts)"),
+    ("steps_per_second", "steps_total / wall_seconds"),
+]
+
+
+def summarize_test(index, name, d):
+    import numpy as np
+    import h5py
+    row = {c: "" for c, _ in SUMMARY_COLUMNS}
+    row.update(index=index, test=name, status=test_status(d))
+    runs = read_runs(d)
+    wall = sum(float(r["wall_seconds"]) for r in runs if r.get("wall_seconds"))
+    row.update(runs=len(runs), wall_seconds=round(wall, 1) if runs else "")
+    p = os.path.join(d, "results.h5")
+    if not os.path.exists(p):
+        return row
+    with h5py.File(p, "r") as f:
+        cfg = flatten(tomllib.loads(f.attrs["config"].decode() if isinstance(f.attrs["config"], bytes)
+                                    else str(f.attrs["config"])))
+        row.update(sigma3_kPa=cfg.get("isotropic.sigma0_kPa"), RC_pct=cfg.get("sample.rubber_content_pct"),
+                   b=cfg.get("shear.b"), seed=cfg.get("sample.seed"), scale=cfg.get("sample.scale"),
+                   n_particles=int(f.attrs.get("n_particles", 0)), n_ranks=int(f.attrs.get("n_ranks", 0)))
+        if "timeseries" not in f:
+            return row
+        ts = {k: np.asarray(f["timeseries"][k][()], dtype=float) for k in f["timeseries"].keys()
+              if f["timeseries"][k].ndim == 1}
+    st = ts["stage"]
+    row["steps_total"] = int(ts["step"][-1])
+    sh = st == SHEAR_STAGE
+    if not sh.any():
+        return row
+    c = {k: v[sh] for k, v in ts.items()}
+    row["steps_shear"] = int(c["step"][-1] - c["step"][0])
+    if wall > 0 and row["status"] == "complete":
+        row["steps_per_second"] = round(row["steps_total"] / wall, 1)
+    row["n_sand"], row["n_rubber"] = count_materials(d)
+    e1 = 100 * c["eps1"]
+    ev = 100 * c["epsv"]
+    k = int(np.argmax(c["phi_m_deg"]))
+    last = len(e1) - 1
+
+    def at(col, i):
+        return float(c[col][i]) if col in c else ""
+
+    def nanmean(col, mask_col):
+        if col not in c or mask_col not in c:
+            return ""
+        m = c[mask_col] > 0
+        return float(c[col][m].mean()) if m.any() else ""
+
+    def nanmin(col, mask_col):
+        if col not in c or mask_col not in c:
+            return ""
+        m = c[mask_col] > 0
+        return float(c[col][m].min()) if m.any() else ""
+
+    def defined(col, i, mask_col):
+        return at(col, i) if (mask_col in c and c[mask_col][i] > 0) else ""
+
+    short = e1[-1] < 15.0 - 1e-9
+    if short:
+        epsv15 = float(ev[-1])
+    else:
+        epsv15 = float(np.interp(15.0, e1, ev))
+    tail = slice(len(e1) // 10, None)
+    row.update(
+        porosity_0=at("porosity", 0), void_ratio_0=at("void_ratio", 0), Zm_0=at("Zm", 0),
+        eps1_end_pct=float(e1[-1]), short=int(short),
+        phi_p_deg=float(c["phi_m_deg"][k]), eps1_peak_pct=float(e1[k]), peak_at_end=int(k == last),
+        eta_peak=at("eta", k), eta_max=float(c["eta"].max()), eta_end=at("eta", last),
+        softening_pct=100 * (float(c["phi_m_deg"][k]) - float(c["phi_m_deg"][-1])) / float(c["phi_m_deg"][k]),
+        epsv_15_pct=epsv15, epsv_min_pct=float(ev.min()),
+        Zm_peak=at("Zm", k), Zm_end=at("Zm", last), Zm_max=float(c["Zm"].max()),
+        Zss_end=at("Zss", last), Zrs_end=at("Zrs", last),
+        Zrr_end=at("Zrr", last) if row["RC_pct"] else "",
+        strong_ratio_end=at("strong_ratio", last),
+        strong_ratio_ss_end=defined("strong_ratio_ss", last, "Nc_ss"),
+        strong_ratio_rs_end=defined("strong_ratio_rs", last, "Nc_rs"),
+        strong_ratio_rr_end=defined("strong_ratio_rr", last, "Nc_rr"),
+        strong_ratio_rs_mean=nanmean("strong_ratio_rs", "Nc_rs"),
+        strong_ratio_rr_mean=nanmean("strong_ratio_rr", "Nc_rr"),
+        strong_ratio_rr_min=nanmin("strong_ratio_rr", "Nc_rr"),
+        fabric_strong_dev_peak=float(c["fabric_strong_dev"].max()), fabric_strong_dev_end=at("fabric_strong_dev", last),
+        fabric_strong_1_end=at("fabric_strong_1", last), fabric_strong_2_end=at("fabric_strong_2", last),
+        fabric_strong_3_end=at("fabric_strong_3", last),
+        mean_fn_peak_N=at("mean_fn", k), mean_fn_end_N=at("mean_fn", last),
+        b_measured=float(np.median(c["b_measured"][tail])),
+        inertial_number_max=float(c["inertial_number"].max()),
+        max_overlap_frac_max=float(c["max_overlap_frac"].max()),
+        big_overlaps_rr_end=at("big_overlaps_rr", last),
+    )
+    return row
+
+
+def count_materials(d):
+    """(sand, rubber) particle counts: from the first snapshot's material ids when there is one, else from
+    the run log's sample line."""
+    import h5py
+    snaps = os.path.join(d, "snapshots")
+    if os.path.isdir(snaps):
+        for fn in sorted(os.listdir(snaps)):
+            if fn.endswith(".h5"):
+                try:
+                    with h5py.File(os.path.join(snaps, fn), "r") as f:
+                        m = f["particles/material"][()]
+                    nr = int((m != 0).sum())
+                    return len(m) - nr, nr
+                except (OSError, KeyError):
+                    pass
+    log = os.path.join(d, "run.log")
+    if os.path.exists(log):
+        for line in open(log, errors="replace"):
+            m = re.search(r"(\d+) sand \+ (\d+) rubber", line)
+            if m:
+                return int(m.group(1)), int(m.group(2))
+    return "", ""
+
+
+def write_summary_h5(rows, path):
+    import numpy as np
+    import h5py
+    with h5py.File(path, "w") as f:
+        f.attrs["description"] = "one row per test of the sweep (tools/sweep.py summarize); see the attribute 'doc' of each column"
+        for col, doc in SUMMARY_COLUMNS:
+            vals = [r[col] for r in rows]
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) or v == "" for v in vals) and \
+                    any(v != "" for v in vals):
+                data = np.array([float(v) if v != "" else np.nan for v in vals])
+            else:
+                data = np.array([str(v).encode() for v in vals])
+            ds = f.create_dataset(col, data=data)
+            ds.attrs["doc"] = doc
+
+
+def cmd_summarize(a):
+    out = os.path.abspath(a.outdir)
+    names = sweep_tests(out)
+    dest = os.path.abspath(a.out or os.path.join(out, "summary"))
+    os.makedirs(dest, exist_ok=True)
+    rows = [summarize_test(i, n, os.path.join(out, n)) for i, n in enumerate(names)]
+
+    def fmt(v):
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else f"{v:.6g}"
+        return str(v)
+
+    with open(os.path.join(dest, "summary.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([c for c, _ in SUMMARY_COLUMNS])
+        for r in rows:
+            w.writerow([fmt(r[c]) for c, _ in SUMMARY_COLUMNS])
+    with open(os.path.join(dest, "summary_columns.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["column", "meaning"])
+        w.writerows(SUMMARY_COLUMNS)
+    write_summary_h5(rows, os.path.join(dest, "summary.h5"))
+    done = sum(1 for r in rows if r["status"] == "complete")
+    print(f"summary of {len(rows)} tests ({done} complete) in {dest}/summary.csv and summary.h5")
+    rc = 0
+    if not a.no_figures:
+        figdir = os.path.join(dest, "figures")
+        cmd = [sys.executable, os.path.join(HERE, "figures.py"), out, figdir]
+        print("$ " + " ".join(cmd), flush=True)
+        rc = subprocess.run(cmd).returncode
+        if rc != 0:
+            print(f"tools/figures.py exited {rc} (see {figdir}/figures.log)")
+    return rc
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    e = sub.add_parser("expand", help="expand a sweep file into one folder per test")
+    e.add_argument("sweep")
+    e.add_argument("outdir")
+    e.add_argument("--set", action="append", default=[], help="override a key in every test (key=value)")
+    e.add_argument("--dem", help="dem_triaxial binary used to validate the configs")
+    e.add_argument("--no-validate", action="store_true")
+    e.add_argument("--force", action="store_true", help="rewrite the configs of a folder holding another sweep")
+    s = sub.add_parser("status", help="status of every test of an expanded sweep")
+    s.add_argument("outdir")
+    s.add_argument("--unfinished-indices", action="store_true", help="print the indices of the tests not complete")
+    t = sub.add_parser("test-status", help="status word of one test folder")
+    t.add_argument("testdir")
+    m = sub.add_parser("summarize", help="summary table (CSV + HDF5) and figures of a sweep")
+    m.add_argument("outdir")
+    m.add_argument("--out", help="folder for the summary (default OUTDIR/summary)")
+    m.add_argument("--no-figures", action="store_true")
+    a = ap.parse_args(argv)
+    return {"expand": cmd_expand, "status": cmd_status, "test-status": cmd_test_status,
+            "summarize": cmd_summarize}[a.cmd](a)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
