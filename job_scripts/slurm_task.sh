@@ -9,7 +9,8 @@
 # resumes from the newest checkpoint, else starts). SLURM sends SIGUSR1 to this batch shell LEAD
 # seconds before the time limit (--signal=B:USR1@LEAD; also `scancel --signal=USR1 --batch`); it
 # is passed on to the solver, which checkpoints and exits 3, and the task then requeues itself
-# (scontrol requeue $SLURM_JOB_ID: the same array index runs again and resumes). At most
+# (scontrol requeue <array job>_<task>: the same array index runs again and resumes; SLURM starts
+# a requeued job after the credential lifetime, AuthInfo cred_expire, 120 s by default). At most
 # DEM_MAX_REQUEUE (default 50) requeues per task (SLURM_RESTART_COUNT).
 #SBATCH --job-name=dem-sweep
 #SBATCH --requeue
@@ -39,8 +40,11 @@ if [ "$rc" -eq 3 ]; then
     echo "[slurm_task] checkpointed, but $restarts requeues already: not requeued (resubmit to go on)"
     exit 3
   fi
-  echo "[slurm_task] checkpointed: requeueing job $SLURM_JOB_ID"
-  scontrol requeue "$SLURM_JOB_ID" || { echo "[slurm_task] scontrol requeue failed" >&2; exit 3; }
+  # THIS task only: the first task's SLURM_JOB_ID equals SLURM_ARRAY_JOB_ID, which names the whole array
+  me="${SLURM_ARRAY_JOB_ID:+${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}}"
+  me="${me:-$SLURM_JOB_ID}"
+  echo "[slurm_task] checkpointed: requeueing job $me"
+  scontrol requeue "$me" || { echo "[slurm_task] scontrol requeue $me failed" >&2; exit 3; }
   sleep 5  # slurmctld ends this batch step as it requeues it
   exit 0
 fi

@@ -61,3 +61,8 @@ add_test(NAME sweep_restart
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_restart.py --repo ${CMAKE_SOURCE_DIR}
           --dem $<TARGET_FILE:dem_triaxial> --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_restart)
 set_tests_properties(sweep_restart PROPERTIES LABELS "sweep" PROCESSORS 2 ENVIRONMENT "${DEM_SWEEP_ENV}")
+add_test(NAME sweep_slurm_array
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_slurm.py --repo ${CMAKE_SOURCE_DIR}
+          --dem $<TARGET_FILE:dem_triaxial> --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_slurm)
+set_tests_properties(sweep_slurm_array PROPERTIES LABELS "slurm;sweep" PROCESSORS 2 SKIP_RETURN_CODE 77
+  TIMEOUT 1800 ENVIRONMENT "${DEM_SWEEP_ENV}")  # TIMEOUT: a safety net for hung daemons only
