@@ -13,6 +13,8 @@
      across restarts and rank counts).
   5. job_scripts/run_local.sh on ref/ with -j 2: test 0 is skipped, test 1 runs; SIGTERM to the
      runner while test 1 shears -> exit 3 and a checkpoint; again -> exit 0, both complete.
+  6. tools/sweep.py summarize on ref/: summary.csv/h5 values against the time series and runs.csv,
+     and the figures (tools/figures.py).
 Every failed check is printed; exit 0 only when all pass.
 
 usage: test_restart.py --repo REPO --dem BIN --work DIR
@@ -179,6 +181,40 @@ def main():
     check(r.returncode == 0 and status(d1) == "complete", f"run_local again: exit {r.returncode}, test 1 {status(d1)}")
     r = subprocess.run([py, sweep_py, "status", ref], env=env, stdout=subprocess.PIPE, text=True)
     check("2 complete (of 2)" in r.stdout, f"tools/sweep.py status: {r.stdout.strip().splitlines()[-1]}")
+
+    # 6. the summary of the sweep (and the figures through tools/figures.py)
+    r = subprocess.run([py, sweep_py, "summarize", ref], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                       text=True)
+    check(r.returncode == 0, f"tools/sweep.py summarize exits 0 ({r.stdout.strip().splitlines()[:1]})")
+    summ = os.path.join(ref, "summary")
+    rows = list(csv.DictReader(open(os.path.join(summ, "summary.csv")))) if r.returncode == 0 else []
+    check([x["test"] for x in rows] == names, f"summary.csv: one row per test in order ({[x['test'] for x in rows]})")
+    for x in rows:
+        d = os.path.join(ref, x["test"])
+        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
+            sel = f["timeseries/stage"][()] == 4
+            phi = f["timeseries/phi_m_deg"][()][sel]
+            ev = f["timeseries/epsv"][()][sel]
+            e1 = f["timeseries/eps1"][()][sel]
+            zm = f["timeseries/Zm"][()][sel]
+            fn = f["timeseries/mean_fn"][()][sel]
+        k = int(np.argmax(phi))
+        wall = sum(float(y["wall_seconds"]) for y in runs(d))
+        rel = lambda a_, b_: abs(float(a_) - b_) <= 1e-5 * max(abs(b_), 1e-12)  # noqa: E731 (6 digits in the CSV)
+        check(rel(x["phi_p_deg"], phi.max()) and rel(x["eps1_peak_pct"], 100 * e1[k]) and rel(x["Zm_peak"], zm[k])
+              and rel(x["mean_fn_peak_N"], fn[k]) and rel(x["mean_fn_end_N"], fn[-1]),
+              f"{x['test']}: phi_p = max phi_m, eps1, Zm and <fn> at the peak, <fn> at the end")
+        check(x["short"] == "1" and rel(x["epsv_15_pct"], 100 * ev[-1]), f"{x['test']}: shorter than 15 %: flagged, "
+              "eps_v at the end")
+        check(abs(float(x["wall_seconds"]) - wall) < 0.06 and x["runs"] == str(len(runs(d))),
+              f"{x['test']}: wall time = sum over runs.csv ({x['wall_seconds']} s, {x['runs']} runs)")
+    if os.path.exists(os.path.join(summ, "summary.h5")):
+        with h5py.File(os.path.join(summ, "summary.h5"), "r") as f:
+            check(f["phi_p_deg"].shape == (len(names),) and "doc" in f["phi_p_deg"].attrs, "summary.h5 columns with docs")
+    else:
+        check(False, "summary.h5 written")
+    check(os.path.exists(os.path.join(summ, "figures", "index.csv")) and
+          os.path.exists(os.path.join(summ, "figures", "fig06a_phip_vs_b_s100.png")), "figures written by tools/figures.py")
 
     print(f"\n{len(FAILURES)} check(s) failed" if FAILURES else "\nall checks passed")
     return 1 if FAILURES else 0
