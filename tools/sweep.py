@@ -378,6 +378,8 @@ def summarize_test(index, name, d):
             return row
         ts = {k: np.asarray(f["timeseries"][k][()], dtype=float) for k in f["timeseries"].keys()
               if f["timeseries"][k].ndim == 1}
+    if "stage" not in ts or len(ts["stage"]) == 0:
+        return row
     st = ts["stage"]
     row["steps_total"] = int(ts["step"][-1])
     sh = st == SHEAR_STAGE
