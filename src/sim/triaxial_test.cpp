@@ -68,8 +68,9 @@ ContactTable stage_table(const Config& cfg, const std::string& stage) {
   return t;
 }
 
-/// Solid volume of the particles at full size, summed in global-id order with one expression, so a
-/// restarted run (particles in checkpoint order, any rank count) gets the same bits as the original.
+/// Solid volume of the particles at full size [m^3], summed in id order with one formula: a new
+/// run (particles in generation order) and a restart (in checkpoint order, which depends on the
+/// ranks) must get the same bits, or the porosity column would differ after a restart.
 double solid_volume(const std::vector<Simulation::InitialParticle>& parts) {
   std::vector<std::pair<ParticleId, double>> r;
   r.reserve(parts.size());
@@ -114,22 +115,29 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
 TriaxialTest::~TriaxialTest() = default;
 
 void TriaxialTest::setup_new() {
-  // refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0
+  // Refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0. The output
+  // folder is only touched (old results removed, folders created) once the sample has been
+  // generated, so that a run failing on its input leaves the folder as it was.
   std::string err;
+  if (comm_.is_master() && holds_results(dir_) && !opt_.overwrite)
+    err = "output folder '" + dir_ + "' already holds results; pass --overwrite or choose another "
+          "output.dir (or --restart auto to continue it)";
+  comm_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
+
+  // ---- generation (SPEC §5.1): the same sample on every rank; each keeps what it owns
+  const SampleSpec spec = SampleSpec::from_config(cfg_);
+  const Sample smp = generate_sample(spec);
+
   if (comm_.is_master()) {
     try {
       if (holds_results(dir_)) {
-        if (!opt_.overwrite)
-          throw InputError("output folder '" + dir_ + "' already holds results; pass --overwrite or choose another "
-                           "output.dir (or --restart auto to continue it)");
         for (const char* p : {"results.h5", "timeseries.csv", "snapshots.xdmf"}) fs::remove(dir_ + "/" + p);
         fs::remove_all(dir_ + "/snapshots");
         fs::remove_all(dir_ + "/checkpoints");
       }
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
-    } catch (const InputError& e) {
-      err = e.what();
     } catch (const std::exception& e) {
       err = "cannot prepare output folder '" + dir_ + "': " + e.what();
     }
@@ -137,9 +145,6 @@ void TriaxialTest::setup_new() {
   comm_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
 
-  // ---- generation (SPEC §5.1): the same sample on every rank; each keeps what it owns
-  const SampleSpec spec = SampleSpec::from_config(cfg_);
-  const Sample smp = generate_sample(spec);
   const double dscale = cfg_.get_real("sample.density_scaling");
   std::vector<Simulation::InitialParticle> parts;
   parts.reserve(smp.particles.size());
@@ -155,8 +160,8 @@ void TriaxialTest::setup_new() {
     p.v = p.w = Vec3::Zero();
     parts.push_back(p);
   }
-  solid_volume_full_ = solid_volume(parts);
   n_particles_ = static_cast<long>(parts.size());
+  solid_volume_full_ = solid_volume(parts);
   if (comm_.is_master() && !opt_.quiet) {
     std::printf("[dem] sample: %s\n", smp.describe().c_str());
     std::printf("[dem] box %.2f x %.2f x %.2f mm, generation porosity %.3f%s\n", spec.box.size()[0] * 1e3,
@@ -191,11 +196,22 @@ void TriaxialTest::setup_new() {
     std::fflush(stdout);
   }
   enter_stage("rearrange");
-  write_results("running");
 }
 
 void TriaxialTest::setup_restart(const std::string& path) {
   CheckpointData d = read_checkpoint(path);
+  // the folders of the output (a checkpoint may have been copied into a new output.dir alone)
+  std::string err;
+  if (comm_.is_master()) {
+    try {
+      fs::create_directories(dir_ + "/snapshots");
+      fs::create_directories(dir_ + "/checkpoints");
+    } catch (const std::exception& e) {
+      err = "cannot prepare output folder '" + dir_ + "': " + e.what();
+    }
+  }
+  comm_.bcast_string(err);
+  if (!err.empty()) throw InputError(err);
   SimSettings s;
   s.skin = cfg_.get_real("neighbor.skin_rel") * d50_;
   s.local_damping = cfg_.get_real("integration.local_damping");
@@ -450,6 +466,7 @@ int TriaxialTest::run() {
   t_start_ = t_last_progress_ = t_last_ckpt_ = t_last_results_ = now_s();
   step_at_start_ = sim_->step_count();
   try {
+    write_results("running");
     while (true) {
       RunControl ctrl(*stage_, cfg_.get_int("checkpoint.interval_steps"), cfg_.get_real("checkpoint.interval_minutes"),
                       opt_.halt_after_steps, t_last_ckpt_);
