@@ -323,6 +323,7 @@ SUMMARY_COLUMNS = [
     ("seed", "sample.seed"), ("scale", "sample.scale (1 = full size)"),
     ("n_particles", "particles"), ("n_sand", "sand particles"), ("n_rubber", "rubber particles"),
     ("n_ranks", "MPI ranks of the last run"),
+    ("code_version", "results.h5 attribute code_version of the last run (version and git commit of the binary)"),
     ("porosity_0", "porosity at the start of shearing"), ("void_ratio_0", "void ratio at the start of shearing"),
     ("Zm_0", "Zm at the start of shearing"),
     ("eps1_end_pct", "eps1 of the last shearing row [%]"), ("short", "1 if the test ended before eps1 = 15 %"),
@@ -374,6 +375,8 @@ def summarize_test(index, name, d):
         row.update(sigma3_kPa=cfg.get("isotropic.sigma0_kPa"), RC_pct=cfg.get("sample.rubber_content_pct"),
                    b=cfg.get("shear.b"), seed=cfg.get("sample.seed"), scale=cfg.get("sample.scale"),
                    n_particles=int(f.attrs.get("n_particles", 0)), n_ranks=int(f.attrs.get("n_ranks", 0)))
+        cv = f.attrs.get("code_version", b"")
+        row["code_version"] = cv.decode() if isinstance(cv, bytes) else str(cv)
         if "timeseries" not in f:
             return row
         ts = {k: np.asarray(f["timeseries"][k][()], dtype=float) for k in f["timeseries"].keys()
