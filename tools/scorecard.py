@@ -406,6 +406,20 @@ def card(D, P, S):
                          f"void ratio {fmt(fl(r['void_ratio_0']), 4)}, max overlap/radius while shearing "
                          f"{fmt(fl(r['max_overlap_frac_max']))}, rr contacts > 20 % overlap at 15 %: {r['big_overlaps_rr_end']}")
     P("\n".join(lines))
+    P("\nStress-path check (sigma3 held by the z walls' servo; SPEC §5.4): sigma3 / target - 1 [%] at the "
+      "phi_p peak, and the largest deviation while shearing.\n")
+    P("At the peak:\n")
+    P(table_by_rc_b(D, "sigma3_dev_peak_pct", 2))
+    P("\nLargest while shearing:\n")
+    P(table_by_rc_b(D, "sigma3_dev_max_pct", 2))
+    bad_pk = [r["test"] for r in D.sel() if abs(fl(r.get("sigma3_dev_peak_pct"))) > 2]
+    bad_mx = [r["test"] for r in D.sel() if abs(fl(r.get("sigma3_dev_max_pct"))) > 5]
+    P(f"\n- sigma3 off by more than 2 % at the peak (phi_p, eta_peak, peak fabric affected): "
+      f"{', '.join(bad_pk) if bad_pk else 'none'}")
+    P(f"- sigma3 off by more than 5 % somewhere while shearing (values at 15 % affected): "
+      f"{', '.join(bad_mx) if bad_mx else 'none'}")
+    S["QC"] = (f"{len(bad_pk)} of {len(D.sel())} tests with |sigma3 dev| > 2 % at the peak, "
+               f"{len(bad_mx)} with > 5 % while shearing")
     walls = [fl(r["wall_seconds"]) for r in D.all]
     P(f"\nwall time per test (all sigma3): mean {fmt(np.mean(walls))} s, min {fmt(min(walls))}, max {fmt(max(walls))} "
       f"({len(walls)} tests)\n")
@@ -455,6 +469,8 @@ def main(argv):
     for k, text in CLAIMS.items():
         P(f"| {k} | {text} | " + " | ".join(verdicts[s].get(k, "n/a") for s in a.sigma3) +
           f" | {summaries[a.sigma3[0]].get(k, '')} |")
+    P("| QC | sigma3 held constant while shearing (the test's definition) | " +
+      " | ".join(summaries[s].get("QC", "") for s in a.sigma3) + " | see 'P0' below |")
     counts = {s: {v: list(verdicts[s].values()).count(v) for v in ("yes", "partly", "no")} for s in a.sigma3}
     P("\n" + "; ".join(f"sigma3 = {s:g} kPa: {c['yes']} yes, {c['partly']} partly, {c['no']} no" for s, c in counts.items()) + ".\n")
     if notes:

@@ -352,6 +352,11 @@ SUMMARY_COLUMNS = [
     ("inertial_number_max", "max inertial number while shearing"),
     ("max_overlap_frac_max", "max overlap / smaller radius while shearing"),
     ("big_overlaps_rr_end", "rubber-rubber contacts overlapping > faults.overlap_report_frac at the end"),
+    ("sigma3_dev_peak_pct", "stress-path check: sigma3 / target - 1 at the phi_p peak [%] (target isotropic.sigma0_kPa)"),
+    ("sigma3_dev_max_pct", "stress-path check: the largest |sigma3 / target - 1| while shearing, with its sign [%]"),
+    ("sigma3_dev_mean_pct", "stress-path check: mean |sigma3 / target - 1| while shearing [%]"),
+    ("sigma2_dev_max_pct", "stress-path check: the largest |sigma2 / (b sigma1 + (1 - b) sigma3) - 1| while shearing, "
+                           "with its sign [%] (eq 6 with the measured sigma1, sigma3)"),
     ("steps_total", "time steps of the whole test"), ("steps_shear", "time steps of shearing"),
     ("wall_seconds", "wall time of all runs of this test (runs.csv) [s]"), ("runs", "number of runs (attempts)"),
     ("steps_per_second", "steps_total / wall_seconds"),
@@ -448,6 +453,14 @@ def summarize_test(index, name, d):
         max_overlap_frac_max=float(c["max_overlap_frac"].max()),
         big_overlaps_rr_end=at("big_overlaps_rr", last),
     )
+    s3t = float(row["sigma3_kPa"]) * 1e3 if row["sigma3_kPa"] not in ("", None) else float("nan")
+    if all(k in c for k in ("sigma1", "sigma2", "sigma3")) and s3t > 0:
+        d3 = c["sigma3"] / s3t - 1
+        bb = float(row["b"] or 0.0)
+        d2 = c["sigma2"] / (bb * c["sigma1"] + (1 - bb) * c["sigma3"]) - 1
+        row.update(sigma3_dev_peak_pct=100 * float(d3[k]), sigma3_dev_max_pct=100 * float(d3[np.argmax(np.abs(d3))]),
+                   sigma3_dev_mean_pct=100 * float(np.mean(np.abs(d3))),
+                   sigma2_dev_max_pct=100 * float(d2[np.argmax(np.abs(d2))]))
     return row
 
 
