@@ -163,6 +163,11 @@ std::vector<ConfigKey> build_schema() {
   // ---- walls and servo (SPEC §4)
   s.push_back(real("servo.alpha", 0.5, 0, 1, "servo relaxation factor alpha in G = alpha A / (sum kn dt) (SPEC §4 Decision)", true));
   s.push_back(real("servo.v_max", 0.1, 0, 100, "cap on |servo wall speed| [m/s] (SPEC §4 Decision)", true));
+  // Decision: an absolute cap alone saturated the sigma3 walls at high b (they must move at ~2x the
+  // platen speed plus the dilation): sigma3 up to +374 % in the reduced CS-200-b1.0 of the Table 1
+  // campaign (results/SCORECARD.md, QC). While shearing the cap is max(v_max, this x platen speed).
+  s.push_back(real("servo.v_max_platen_factor", 5.0, 0, 1e3,
+                   "while shearing the servo cap is max(servo.v_max, this x the speed of each platen)", true));
   s.push_back(real("servo.integral_steps", 2000.0, 0, 1e9,
                    "integral time of the servo in steps: v = G (e + sum(e)/T). Decision: PFC's law is proportional only "
                    "and lags by ~5 % of sigma3 while a dilating sample pushes the walls at I = 1e-3; the integral term "
