@@ -183,7 +183,8 @@ def main():
             stage = f.attrs["stage"]
         if (stage.decode() if isinstance(stage, bytes) else str(stage)) != "shear":
             sys.exit(f"setup: {ck} is not in the shear stage")
-        cases.append(("shear_servo", ["--restart", ck, "--set", "servo.v_max=1e-6", "--set", "faults.servo_max_steps=300"],
+        cases.append(("shear_servo", ["--restart", ck, "--set", "servo.v_max=1e-6", "--set", "servo.v_max_platen_factor=1e-6",
+                                      "--set", "faults.servo_max_steps=300"],
                       [r"servo of the [yz] walls \(sigma[23]\) did not reach its target [0-9.]+ kPa within "
                        r"faults.servo_max_steps = 300 steps: measured [0-9.]+ kPa \(error [0-9.e+-]+ %, tolerance "
                        r"faults.servo_tol = 10 %\) since step \d+"], None))
