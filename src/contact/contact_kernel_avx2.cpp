@@ -94,11 +94,11 @@ DEM_AVX2 inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d limit) {
 
 bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
 
-/// Pairs [0, n4) in blocks of four; returns the number of pairs done (a multiple of 4). Throws
+/// Pairs [0, n4) in blocks of four (pairs.type filled by the caller, compute_pair_contacts);
+/// returns the number of pairs done (a multiple of 4). Throws
 /// nothing: a lane with coincident centres makes it stop before that block (the scalar loop
 /// then raises the error).
 DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
-  if (pairs.type.size() != pairs.size()) return 0;
   const std::size_t np = pairs.size();
   const double* __restrict X = ps.x.data()->data();
   const double* __restrict V = ps.v.data()->data();
