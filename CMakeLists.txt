@@ -29,13 +29,14 @@ find_package(nlohmann_json 3 REQUIRED CONFIG)  # calibration reports (Debian nlo
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 
-# Code version recorded in every output file.
-execute_process(COMMAND git describe --always --dirty --tags
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE DEM_GIT_VERSION
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DEM_GIT_VERSION)
-  set(DEM_GIT_VERSION "unknown")
-endif()
+# Code version recorded in every output file: one generated source, rewritten at every build only
+# when `git describe` changes (cmake/version.cmake), so a commit does not rebuild every file.
+set(DEM_VERSION_SOURCE ${CMAKE_BINARY_DIR}/generated/version.cpp)
+add_custom_target(dem_version
+  COMMAND ${CMAKE_COMMAND} -DSRC_DIR=${CMAKE_SOURCE_DIR} -DOUT=${DEM_VERSION_SOURCE}
+          -DVERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${DEM_VERSION_SOURCE}
+  COMMENT "code version")
 
 set(DEM_WARNINGS -Wall -Wextra -pedantic -Wno-restrict)  # -Wrestrict: GCC 12 false positives in std::string
 set(DEM_OPT_FLAGS "")
@@ -44,13 +45,13 @@ if(DEM_NATIVE)
 endif()
 
 file(GLOB_RECURSE DEM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
-add_library(dem_core STATIC ${DEM_CORE_SOURCES})
+add_library(dem_core STATIC ${DEM_CORE_SOURCES} ${DEM_VERSION_SOURCE})
+add_dependencies(dem_core dem_version)
 target_include_directories(dem_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_include_directories(dem_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${METIS_INCLUDE_DIR})
 target_link_libraries(dem_core PUBLIC MPI::MPI_CXX Eigen3::Eigen ${HDF5_C_LIBRARIES} ${METIS_LIBRARY}
   toml11::toml11 CLI11::CLI11 NLopt::nlopt nlohmann_json::nlohmann_json)
 target_compile_definitions(dem_core PUBLIC ${HDF5_C_DEFINITIONS} EIGEN_DONT_PARALLELIZE
-  DEM_VERSION="${PROJECT_VERSION}" DEM_GIT_VERSION="${DEM_GIT_VERSION}"
   DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_compile_options(dem_core PRIVATE ${DEM_WARNINGS} ${DEM_OPT_FLAGS})
 # Bit-identical results across rank counts need strict IEEE arithmetic: no FMA contraction

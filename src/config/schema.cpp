@@ -168,7 +168,11 @@ std::vector<ConfigKey> build_schema() {
   // campaign (results/SCORECARD.md, QC). While shearing the cap is max(v_max, this x platen speed).
   s.push_back(real("servo.v_max_platen_factor", 5.0, 0, 1e3,
                    "while shearing the servo cap is max(servo.v_max, this x the speed of each platen)", true));
-  s.push_back(real("servo.integral_steps", 2000.0, 0, 1e9,
+  // Decision: T = 250 steps. With T = 2000 the reduced CS-200-b1.0 (Table 1 campaign, sample.scale
+  // 0.4, the hardest case: b = 1 dilates fastest) left sigma3 -2.5 % off target for ~600 steps
+  // where the dilation rate changes; T = 500 -> max |error| 1.96 %, T = 250 -> 1.06 % (rms 0.69 ->
+  // 0.25 %), with the isotropic stage and peak eta unchanged (1.1820 vs 1.1817). alpha stays SPEC §4's 0.5.
+  s.push_back(real("servo.integral_steps", 250.0, 0, 1e9,
                    "integral time of the servo in steps: v = G (e + sum(e)/T). Decision: PFC's law is proportional only "
                    "and lags by ~5 % of sigma3 while a dilating sample pushes the walls at I = 1e-3; the integral term "
                    "removes that lag. 0 = PFC's proportional servo exactly"));

@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "dem/core/error.hpp"
+#include "dem/core/version.hpp"
 #include "dem/io/checkpoint.hpp"
 #include "dem/io/h5.hpp"
 #include "dem/particles/sample_generator.hpp"
@@ -30,7 +31,7 @@ double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-std::string code_version() { return std::string(DEM_VERSION) + " (" + DEM_GIT_VERSION + ")"; }
+std::string code_version() { return code_version_string(); }
 
 /// Wraps the stage controller on rank 0: adds checkpoint timing, signals and the step limit.
 class RunControl : public Controller {
