@@ -16,6 +16,7 @@
 #include <string>
 
 #include "dem/config/config.hpp"
+#include "dem/contact/contact_kernel.hpp"
 #include "dem/core/error.hpp"
 #include "dem/io/packing.hpp"
 #include "dem/parallel/comm.hpp"
@@ -140,6 +141,7 @@ int main(int argc, char** argv) {
                   world.size(), steps, secs);
       std::printf("particle_steps_per_s = %.4e\n", static_cast<double>(N) * steps / secs);
       std::printf("particle_steps_per_s_per_rank = %.4e\n", static_cast<double>(N) * steps / secs / world.size());
+      std::printf("simd_level = %s\n", dem::simd_level_name(dem::simd_level()));
       std::printf("rebuilds = %ld\n", sim.rebuilds() - rebuilds0);
       std::printf("pairs_listed = %ld\nactive_contacts = %ld\nZ = %.4f\n", pairs_all, active_all,
                   2.0 * active_all / static_cast<double>(N));

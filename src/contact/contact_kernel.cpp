@@ -1,7 +1,9 @@
 #include "dem/contact/contact_kernel.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdlib>
+#include <string>
 
 #include "dem/core/error.hpp"
 #include "dem/particles/particle_store.hpp"
@@ -9,13 +11,13 @@
 namespace dem {
 
 namespace detail {
-bool cpu_has_avx2();
-std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
+SimdLevel cpu_simd_level();
+std::size_t pair_loop_simd(SimdLevel level, ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
 }  // namespace detail
 
 namespace {
 
-bool g_simd_off = false;
+SimdLevel g_simd_cap = SimdLevel::Avx512vl;
 
 bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0; }
 
@@ -69,7 +71,7 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
     geo.g = rsum - dist;
     geo.r_area = std::min(Ra, Rb);
     geo.L = rsum;
-    geo.R_eff = Ra * Rb / rsum;
+    geo.R_eff = Ra * Rb * (1.0 / rsum);  // eq 4; 1/rsum shared with kn (linear_kn)
     geo.m_eff = Options ? m[a] * m[b] / (m[a] + m[b]) : 0.0;
     if (Options && !contact_active(p, geo, was_active)) {
       active[k] = 0;
@@ -127,22 +129,49 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
   if (options) {
     pair_loop<true>(ps, table, dt, pairs, 0);
   } else {
-    // the AVX2 path gives the same bits as the scalar one (tests/unit/test_kernel_simd.cpp)
-    const std::size_t done = simd_enabled() ? detail::pair_loop_avx2(ps, table, dt, pairs) : 0;
+    // every SIMD level gives the same bits as the scalar loop (tests/unit/test_kernel_simd.cpp)
+    const std::size_t done = detail::pair_loop_simd(simd_level(), ps, table, dt, pairs);
     pair_loop<false>(ps, table, dt, pairs, done);
   }
 }
 
-bool simd_enabled() {
+const char* simd_level_name(SimdLevel l) {
+  switch (l) {
+    case SimdLevel::Avx512vl: return "avx512vl";
+    case SimdLevel::Avx2: return "avx2";
+    case SimdLevel::Scalar: break;
+  }
+  return "scalar";
+}
+
+SimdLevel simd_cpu_level() {
 #ifdef DEM_PEER_SURFACE_LEVER_ARM
-  return false;  // the test-only LAMMPS lever-arm variant exists in the scalar loop only
+  return SimdLevel::Scalar;  // the test-only LAMMPS lever-arm variant exists in the scalar loop only
 #else
-  static const bool on = detail::cpu_has_avx2() && std::getenv("DEM_NO_SIMD") == nullptr;
-  return on && !g_simd_off;
+  static const SimdLevel l = detail::cpu_simd_level();
+  return l;
 #endif
 }
 
-void set_simd(bool on) { g_simd_off = !on; }
+namespace {
+/// The cap of DEM_SIMD / DEM_NO_SIMD (read once).
+SimdLevel env_simd_cap() {
+  if (std::getenv("DEM_NO_SIMD") != nullptr) return SimdLevel::Scalar;
+  const char* e = std::getenv("DEM_SIMD");
+  if (e == nullptr) return SimdLevel::Avx512vl;
+  const std::string v(e);
+  if (v == "scalar") return SimdLevel::Scalar;
+  if (v == "avx2") return SimdLevel::Avx2;
+  return SimdLevel::Avx512vl;
+}
+}  // namespace
+
+SimdLevel simd_level() {
+  static const SimdLevel env = env_simd_cap();
+  return std::min({simd_cpu_level(), env, g_simd_cap});
+}
+
+void set_simd_level(SimdLevel cap) { g_simd_cap = cap; }
 
 void compute_wall_contacts(ParticleStore& ps, const WallParams& params, const Walls& walls, double dt,
                            WallContactList& wl, WallSums& sums) {

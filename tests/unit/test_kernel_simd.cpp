@@ -1,5 +1,6 @@
-// The AVX2 pair kernel gives exactly the scalar kernel's bits (forces, torques, histories), on a
-// loaded sand-rubber packing with sliding and rolling contacts, over many steps.
+// Every SIMD level of the pair kernel the CPU has (AVX2, AVX-512VL) gives exactly the scalar
+// kernel's bits (forces, torques, histories), on a loaded sand-rubber packing with sliding and
+// rolling contacts, over many steps.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -11,7 +12,8 @@
 using namespace dem;
 
 TEST(KernelSimd, SameBitsAsScalar) {
-  if (!simd_enabled()) GTEST_SKIP() << "no AVX2 on this CPU (or DEM_NO_SIMD set): only the scalar kernel runs";
+  if (simd_level() == SimdLevel::Scalar)
+    GTEST_SKIP() << "no AVX2 on this CPU (or DEM_SIMD=scalar / DEM_NO_SIMD set): only the scalar kernel runs";
   SampleSpec spec = SampleSpec::from_config(Config());
   spec.box.hi = Vec3(16e-3, 10e-3, 10e-3);
   spec.rubber_content = 0.2;
@@ -31,8 +33,8 @@ TEST(KernelSimd, SameBitsAsScalar) {
     p.v = p.w = Vec3::Zero();
     parts.push_back(p);
   }
-  auto run = [&](bool simd) {
-    set_simd(simd);
+  auto run = [&](SimdLevel level) {
+    set_simd_level(level);
     SimSettings s = test::settings(1.0, 1e-4, 0.7);
     Simulation probe(Comm::self(), s);
     probe.initialize(parts, Walls::from_box(spec.box));
@@ -52,11 +54,17 @@ TEST(KernelSimd, SameBitsAsScalar) {
       out.insert(out.end(), h.Mr.data(), h.Mr.data() + 3);
       sliding += sim.pairs().active[k];
     }
-    set_simd(true);
+    set_simd_level(SimdLevel::Avx512vl);
     EXPECT_GT(sliding, 500);
     return out;
   };
-  const auto a = run(true), b = run(false);
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << "AVX2 and scalar kernels differ";
+  const auto ref = run(SimdLevel::Scalar);
+  const SimdLevel best = simd_level();
+  for (SimdLevel l : {SimdLevel::Avx2, SimdLevel::Avx512vl}) {
+    if (l > best) break;
+    const auto a = run(l);
+    ASSERT_EQ(a.size(), ref.size());
+    EXPECT_EQ(std::memcmp(a.data(), ref.data(), a.size() * sizeof(double)), 0)
+        << simd_level_name(l) << " and scalar kernels differ";
+  }
 }

@@ -22,11 +22,23 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
 /// effect may give the x walls their own friction).
 using WallParams = std::array<ContactParams, kNumWalls>;
 
-/// Whether the AVX2 pair kernel is used (CPU support, not disabled by the environment variable
-/// DEM_NO_SIMD or set_simd(false)). It gives the same bits as the scalar kernel.
-bool simd_enabled();
-/// Switch the AVX2 kernel off/on (tests compare the two paths).
-void set_simd(bool on);
+/// Instruction-set levels of the pair kernel, in increasing order. Every level gives the same bits
+/// as Scalar (tests/unit/test_kernel_simd.cpp).
+///   Scalar    the reference loop (also the only one for the optional law parts of SPEC §8);
+///   Avx2      four pairs at a time with AVX2;
+///   Avx512vl  the same four-lane code compiled with AVX-512VL/F/DQ (32 vector registers).
+enum class SimdLevel : int { Scalar = 0, Avx2 = 1, Avx512vl = 2 };
+
+/// Name of a level: "scalar", "avx2", "avx512vl".
+const char* simd_level_name(SimdLevel l);
+
+/// The level the pair kernel uses: the best the CPU has, capped by the environment variable
+/// DEM_SIMD (= scalar | avx2 | avx512vl; DEM_NO_SIMD=1 is DEM_SIMD=scalar) and by set_simd_level.
+SimdLevel simd_level();
+/// The best level this CPU supports.
+SimdLevel simd_cpu_level();
+/// Cap the level (tests compare the paths); SimdLevel::Avx512vl removes the cap.
+void set_simd_level(SimdLevel cap);
 
 /// Wall parameters from the config: Table 2's wall column for all six, and the platen-friction
 /// effect (effects.platen.mu) on the x walls.

@@ -81,8 +81,11 @@ struct ContactOutput {
 };
 
 /// Linear normal stiffness of the deformability method: kn = E* pi rbar^2 / L (SPEC §2).
+/// Evaluated as E* pi rbar^2 x (1/L): the pair kernels share the reciprocal of L = R1 + R2 with
+/// Rbar = R1 R2 x (1/L) (one division instead of two per contact), and every path (scalar, SIMD,
+/// walls, time step) uses this same expression, so they agree bit for bit.
 inline double linear_kn(double E_star, double r_area, double L) {
-  return E_star * std::numbers::pi * r_area * r_area / L;
+  return E_star * std::numbers::pi * r_area * r_area * (1.0 / L);
 }
 
 /// Rotate a stored tangential vector onto the plane normal to n, keeping its magnitude (SPEC §2).
@@ -181,7 +184,7 @@ template <bool Options = true>
   } else {
     Fn = kn_lin * g;
     kn_tan = kn_lin;
-    ks = kn_lin / p.kappa;
+    ks = kn_lin * (1.0 / p.kappa);  // kappa = kn/ks (SPEC §2); a product, as in the SIMD kernel
     if (Options && p.stiff_c > 0.0 && g > 0.0) {
       // Rubber strain-stiffening (SPEC §8): Fn = kn g (1 + c (g/Rbar)^m).
       const double s = p.stiff_c * std::pow(g / geo.R_eff, p.stiff_m);
@@ -252,7 +255,7 @@ inline ContactGeom sphere_sphere_geom(const Vec3& xi, const Vec3& xj, double Ri,
   geo.g = Ri + Rj - dist;
   geo.r_area = std::min(Ri, Rj);
   geo.L = Ri + Rj;
-  geo.R_eff = Ri * Rj / (Ri + Rj);
+  geo.R_eff = Ri * Rj * (1.0 / (Ri + Rj));  // eq 4, as in the pair kernels
   geo.m_eff = mi * mj / (mi + mj);
   return geo;
 }

@@ -1,31 +1,17 @@
-// AVX2 version of the pair kernel for the paper's law (no optional parts): four pairs at a time.
+// The body of the 4-lane SIMD pair kernel for the paper's law (no optional parts), included by
+// contact_kernel_avx2.cpp once per instruction-set target (DEM_SIMD_TARGET: "avx2", and
+// "avx2,avx512f,avx512vl,avx512dq", where the same 256-bit code gets 32 vector registers and
+// spills nothing). Not a header: it has no include guard and defines functions in the namespace
+// it is included into.
 //
 // Every lane performs exactly the operations of the scalar kernel (pair_loop<false> in
 // contact_kernel.cpp and contact_law<false>) in the same order, without FMA contraction, so the
-// results are bit-identical to the scalar path (tests/unit/test_kernel_simd.cpp checks it); the
-// forces are then added to the particles lane by lane in list order, so the per-particle
-// summation order — and hence rank-count invariance — is unchanged.
-#include <immintrin.h>
-
-// GCC 12 warns about the unused source operand inside its own gather intrinsics.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-
-#include <cmath>
-#include <cstdint>
-#include <numbers>
-
-#include "dem/contact/contact_kernel.hpp"
-#include "dem/particles/particle_store.hpp"
-
-namespace dem::detail {
-
-#define DEM_AVX2 __attribute__((target("avx2")))
-
-namespace {
-
+// results are bit-identical to the scalar path at every target (tests/unit/test_kernel_simd.cpp
+// checks each); the forces are then added to the particles lane by lane in list order, so the
+// per-particle summation order — and hence rank-count invariance — is unchanged.
 /// The Vec3 rows base[i0..3] of four particles as three lanes-vectors x, y, z, from 128-bit loads
 /// of (x, y) and (y, z) and in-lane unpacks (cheaper than three gathers; never reads past a row).
-DEM_AVX2 inline void load3(const double* base, const std::int32_t* idx, __m256d& x, __m256d& y, __m256d& z) {
+DEM_SIMD_TARGET inline void load3(const double* base, const std::int32_t* idx, __m256d& x, __m256d& y, __m256d& z) {
   const double* p0 = base + 3 * static_cast<std::ptrdiff_t>(idx[0]);
   const double* p1 = base + 3 * static_cast<std::ptrdiff_t>(idx[1]);
   const double* p2 = base + 3 * static_cast<std::ptrdiff_t>(idx[2]);
@@ -40,7 +26,7 @@ DEM_AVX2 inline void load3(const double* base, const std::int32_t* idx, __m256d&
 }
 
 /// Two consecutive doubles (at offset off) of four consecutive 6-double history rows as lanes.
-DEM_AVX2 inline void load_hist2(const double* h, int off, __m256d& a, __m256d& b) {
+DEM_SIMD_TARGET inline void load_hist2(const double* h, int off, __m256d& a, __m256d& b) {
   const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + off)), _mm_loadu_pd(h + 12 + off), 1);
   const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + 6 + off)), _mm_loadu_pd(h + 18 + off), 1);
   a = _mm256_unpacklo_pd(lo, hi);
@@ -48,15 +34,15 @@ DEM_AVX2 inline void load_hist2(const double* h, int off, __m256d& a, __m256d& b
 }
 
 /// a2 = ax^2 + ay^2 + az^2 evaluated as ((ax*ax + ay*ay) + az*az), like the scalar code.
-DEM_AVX2 inline __m256d norm2(__m256d x, __m256d y, __m256d z) {
+DEM_SIMD_TARGET inline __m256d norm2(__m256d x, __m256d y, __m256d z) {
   return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z));
 }
-DEM_AVX2 inline __m256d dot(__m256d ax, __m256d ay, __m256d az, __m256d bx, __m256d by, __m256d bz) {
+DEM_SIMD_TARGET inline __m256d dot(__m256d ax, __m256d ay, __m256d az, __m256d bx, __m256d by, __m256d bz) {
   return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ax, bx), _mm256_mul_pd(ay, by)), _mm256_mul_pd(az, bz));
 }
 
 /// rotate_onto_plane_s, lane-wise.
-DEM_AVX2 inline void rotate(__m256d& ax, __m256d& ay, __m256d& az, __m256d nx, __m256d ny, __m256d nz) {
+DEM_SIMD_TARGET inline void rotate(__m256d& ax, __m256d& ay, __m256d& az, __m256d nx, __m256d ny, __m256d nz) {
   const __m256d zero = _mm256_setzero_pd();
   const __m256d a2 = norm2(ax, ay, az);
   const __m256d an = dot(ax, ay, az, nx, ny, nz);
@@ -77,7 +63,7 @@ DEM_AVX2 inline void rotate(__m256d& ax, __m256d& ay, __m256d& az, __m256d nx, _
 }
 
 /// cap_s, lane-wise.
-DEM_AVX2 inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d limit) {
+DEM_SIMD_TARGET inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d limit) {
   const __m256d zero = _mm256_setzero_pd();
   const __m256d a2 = norm2(ax, ay, az);
   const __m256d over = _mm256_cmp_pd(a2, _mm256_mul_pd(limit, limit), _CMP_GT_OQ);
@@ -90,15 +76,12 @@ DEM_AVX2 inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d limit) {
   az = _mm256_blendv_pd(az, _mm256_mul_pd(az, s), over);
 }
 
-}  // namespace
-
-bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
 
 /// Pairs [0, n4) in blocks of four (pairs.type filled by the caller, compute_pair_contacts);
 /// returns the number of pairs done (a multiple of 4). Throws
 /// nothing: a lane with coincident centres makes it stop before that block (the scalar loop
 /// then raises the error).
-DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
   const std::size_t np = pairs.size();
   const double* __restrict X = ps.x.data()->data();
   const double* __restrict V = ps.v.data()->data();
@@ -115,10 +98,10 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
   double* __restrict pFn = pairs.Fn.data();
   static_assert(sizeof(ContactHistory) == 6 * sizeof(double));
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
-  alignas(32) double E[kNumContactTypes], kap[kNumContactTypes], mu[kNumContactTypes], mur[kNumContactTypes];
+  alignas(32) double E[kNumContactTypes], inv_kap[kNumContactTypes], mu[kNumContactTypes], mur[kNumContactTypes];
   for (int c = 0; c < kNumContactTypes; ++c) {
     E[c] = table.type[c].E_star;
-    kap[c] = table.type[c].kappa;
+    inv_kap[c] = 1.0 / table.type[c].kappa;
     mu[c] = table.type[c].mu;
     mur[c] = table.type[c].mu_r;
   }
@@ -156,11 +139,12 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
     const __m256d nx = _mm256_mul_pd(dx, inv), ny = _mm256_mul_pd(dy, inv), nz = _mm256_mul_pd(dz, inv);
     const __m256d g = _mm256_sub_pd(rsum, dist);
     const __m256d r_area = _mm256_min_pd(Ra, Rb);
-    const __m256d R_eff = _mm256_div_pd(_mm256_mul_pd(Ra, Rb), rsum);
+    const __m256d inv_rsum = _mm256_div_pd(one, rsum);
+    const __m256d R_eff = _mm256_mul_pd(_mm256_mul_pd(Ra, Rb), inv_rsum);
     // per-lane parameters of the contact type
     const std::int32_t ty[4] = {ptype[k], ptype[k + 1], ptype[k + 2], ptype[k + 3]};
     const __m128i it = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ty));
-    const __m256d E_v = _mm256_i32gather_pd(E, it, 8), kap_v = _mm256_i32gather_pd(kap, it, 8);
+    const __m256d E_v = _mm256_i32gather_pd(E, it, 8), ikap_v = _mm256_i32gather_pd(inv_kap, it, 8);
     const __m256d mu_v = _mm256_i32gather_pd(mu, it, 8), mur_v = _mm256_i32gather_pd(mur, it, 8);
     // branch vectors
     const __m256d hg = _mm256_mul_pd(half, g);
@@ -185,9 +169,9 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
         _mm256_add_pd(vaz, _mm256_sub_pd(_mm256_mul_pd(wax, ciy), _mm256_mul_pd(way, cix))));
     const __m256d wrx = _mm256_sub_pd(wbx, wax), wry = _mm256_sub_pd(wby, way), wrz = _mm256_sub_pd(wbz, waz);
     // ---- the law (contact_law<false>)
-    const __m256d kn = _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(E_v, pi_v), r_area), r_area), rsum);
+    const __m256d kn = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(E_v, pi_v), r_area), r_area), inv_rsum);
     const __m256d Fn = _mm256_mul_pd(kn, g);
-    const __m256d ks = _mm256_div_pd(kn, kap_v);
+    const __m256d ks = _mm256_mul_pd(kn, ikap_v);
     const __m256d Fn_slip = _mm256_max_pd(_mm256_add_pd(Fn, zero), zero);
     const __m256d vn = dot(vx, vy, vz, nx, ny, nz);
     const __m256d vtx = _mm256_sub_pd(vx, _mm256_mul_pd(vn, nx));
@@ -271,4 +255,3 @@ DEM_AVX2 std::size_t pair_loop_avx2(ParticleStore& ps, const ContactTable& table
   return k;
 }
 
-}  // namespace dem::detail
