@@ -28,7 +28,20 @@ class FixedSum {
     if (!std::isfinite(x) || std::fabs(x) >= 9.0e18) {
       throw NumericalError("FixedSum: term " + std::to_string(x) + " is not finite or exceeds 9e18");
     }
-    acc_ += static_cast<Int>(std::ldexp(x, kFracBits));
+    acc_ += to_fixed(x);
+  }
+  /// x in fixed point, truncated towards zero: exactly static_cast<Int>(std::ldexp(x, 64)) for
+  /// |x| < 9.0e18, without the two library calls (ldexp, __fixdfti) that made exact sums a few % of
+  /// a step (perf of dem_bench: compute_wall_contacts adds five terms per wall contact).
+  /// Every step is exact: y = x 2^64 (a power-of-two scaling), h = trunc(y 2^-64), and
+  /// r = y - h 2^64 (|r| < 2^64, representable: its bits are a subset of y's).
+  static Int to_fixed(double x) {
+    const double y = x * 0x1p64;
+    const double h = std::trunc(y * 0x1p-64);
+    const double r = y - h * 0x1p64;
+    const Int hi = static_cast<Int>(static_cast<std::int64_t>(h)) * (static_cast<Int>(1) << 64);
+    const Int lo = r >= 0.0 ? static_cast<Int>(static_cast<std::uint64_t>(r)) : -static_cast<Int>(static_cast<std::uint64_t>(-r));
+    return hi + lo;
   }
   void add(const FixedSum& o) { acc_ += o.acc_; }
   FixedSum& operator+=(double x) { add(x); return *this; }
