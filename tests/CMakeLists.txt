@@ -144,11 +144,10 @@ add_test(NAME calib_undeclared_cohesion
           --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
           --effect cohesion --param cohesion.f --value 1.0
           --work ${CMAKE_CURRENT_BINARY_DIR}/calib_undeclared_cohesion)
-# KNOWN FAILURE, disabled (ctest lists it as "Not Run (Disabled)"): with cohesion f = 1.0 undeclared,
-# the loop names platen friction (screening scores too close at ~350 particles; issue 7 closing
-# note). Run it by hand with the command above (python3 tests/calibration/undeclared_effect.py ...).
+# Fails if the loop names another effect (or none), if the recalibrated error is not at most half
+# the base model's, or if the held-out error grows (docs/calibration.md, "Undeclared effect").
 set_tests_properties(calib_undeclared_cohesion PROPERTIES LABELS "calibration" PROCESSORS 2
-  ENVIRONMENT "${DEM_REG_ENV}" DISABLED TRUE)
+  ENVIRONMENT "${DEM_REG_ENV}")
 # sweep/: parameter sweeps as batch jobs (issue 6): expansion, the job scripts' skip/resume and
 # signal -> checkpoint -> restart logic (compared bit for bit with an uninterrupted run), and a
 # two-task array job on a real single-node SLURM (label "slurm"; installs slurm-wlm and munge with

@@ -134,10 +134,20 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.candidates = as_strs(v, "diagnosis.candidates"); }},
       {"diagnosis.noise_seeds", "[2, 3]", "extra sample seeds at the calibrated point: the seed scatter is the noise",
        [](CalibConfig& c, const toml::value& v) { c.noise_seeds = as_ints(v, "diagnosis.noise_seeds"); if (c.noise_seeds.empty()) throw InputError("calibration config: 'diagnosis.noise_seeds' needs at least one seed"); }},
-      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a Gauss-Newton step evaluated with the solver",
+      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a short joint recalibration with the solver",
        [](CalibConfig& c, const toml::value& v) { c.confirm_top = static_cast<int>(as_int(v, "diagnosis.confirm_top")); range(c.confirm_top, 1, 20, "diagnosis.confirm_top"); }},
-      {"diagnosis.recalibrate_maxeval", "16", "BOBYQA evaluations of the recalibration with the winner",
-       [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 1, 100000, "diagnosis.recalibrate_maxeval"); }},
+      {"diagnosis.confirm_maxeval", "12", "BOBYQA evaluations of each confirming recalibration (base parameters + the "
+                                          "effect's, from the best point of its Gauss-Newton line); the null refit gets the same",
+       [](CalibConfig& c, const toml::value& v) { c.confirm_maxeval = static_cast<int>(as_int(v, "diagnosis.confirm_maxeval")); range(c.confirm_maxeval, 1, 100000, "diagnosis.confirm_maxeval"); }},
+      {"diagnosis.confirm_null", "true", "refit the base parameters alone with the same confirmation budget and score "
+                                         "every candidate against that refit (no credit for extra evaluations alone)",
+       [](CalibConfig& c, const toml::value& v) {
+         if (!v.is_boolean()) throw InputError("calibration config: 'diagnosis.confirm_null' must be true or false");
+         c.confirm_null = v.as_boolean();
+       }},
+      {"diagnosis.recalibrate_maxeval", "16", "further BOBYQA evaluations continuing the winner's confirming recalibration "
+                                              "(0: the confirmed point is the final model)",
+       [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 0, 100000, "diagnosis.recalibrate_maxeval"); }},
       {"diagnosis.criterion", "\"aic\"", "penalty for added parameters: aic (2 per parameter) or bic (ln n_eff per parameter)",
        [](CalibConfig& c, const toml::value& v) {
          c.criterion = as_str(v, "diagnosis.criterion");

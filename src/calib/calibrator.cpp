@@ -35,9 +35,14 @@ struct Ctx {
   OptResult* r;
   int maxeval;
   std::exception_ptr error;  ///< an exception of the objective, re-thrown after NLopt returns
+  std::vector<std::pair<std::vector<double>, double>> seen;  ///< (u, J) of every evaluated point
 };
 double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   Ctx& c = *static_cast<Ctx*>(d);
+  // NLopt asks for the start first, which was already evaluated (trampoline_start): an exact
+  // repeat is answered from memory and does not spend the evaluation budget
+  for (const auto& [us, Js] : c.seen)
+    if (us == u) return std::isfinite(Js) ? Js : 1e30;
   const std::vector<double> x = c.s->to_x(u);
   double J = 0;
   try {
@@ -46,6 +51,7 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
     c.error = std::current_exception();
     throw nlopt::forced_stop();
   }
+  c.seen.emplace_back(u, J);
   c.r->trace_x.push_back(x);
   c.r->trace_J.push_back(J);
   if (c.r->evals == 0 || J < c.r->J) {
@@ -60,6 +66,7 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
 void trampoline_start(const std::vector<double>& u, Ctx& c) {
   const std::vector<double> x = c.s->to_x(u);
   const double J = (*c.f)(x);
+  c.seen.emplace_back(u, J);
   c.r->trace_x.push_back(x);
   c.r->trace_J.push_back(J);
   c.r->J = J;
@@ -85,7 +92,7 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
   // The start itself is evaluated first and competes for the best point: NLopt's BOBYQA moves a start
   // that lies closer than rho_begin to a bound before its first evaluation, and a recalibration must
   // never end worse than the point it started from.
-  Ctx c{&f, &space, &r, maxeval, nullptr};
+  Ctx c{&f, &space, &r, maxeval, nullptr, {}};
   {
     trampoline_start(u, c);
     if (r.evals >= maxeval) {

@@ -702,6 +702,8 @@ int Loop::run() {
     ScreenResult s;
     bool confirmed = false;
     double J_conf = 0, ssr_conf = 0, dchi2_conf = 0, pen_conf = -1e300;
+    double J_line = NAN, step_line = NAN;  ///< best point of the Gauss-Newton line and its step factor
+    double J_heldout = NAN;                ///< the confirmed point on the held-out tests (reported only)
     Model point;
   };
   std::vector<Cand> cands;
@@ -720,14 +722,37 @@ int Loop::run() {
   std::vector<std::size_t> order(cands.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cands[a].s.penalised > cands[b].s.penalised; });
-  // confirm the best few with the solver along their Gauss-Newton steps: the linearisation can
-  // overshoot a strongly nonlinear effect, so each candidate is run at the full and at half the step
-  // (a damped Gauss-Newton step; a switch keeps its value) and the better of the two counts
-  const double kSteps[2] = {1.0, 0.5};
-  std::vector<Model> conf_models;
+  // ---- confirmation (issue 7 item 3: "a confirming recalibration of the best few"): the linearised
+  // screening ranks, the solver decides. Each of the best diagnosis.confirm_top candidates is refitted
+  // JOINTLY with the base parameters: its Gauss-Newton line (base step + effect step) is run at
+  // kSteps x the step, since the linearisation under- or overshoots a nonlinear effect (cohesion's
+  // pull-off, SPEC §8, weighs sigma_ref/sigma3 more at low stress, so its response is far from linear
+  // in f), and a short BOBYQA (diagnosis.confirm_maxeval) continues from the best point of the line.
+  // With diagnosis.confirm_null the base parameters alone get the same BOBYQA budget from the
+  // calibrated point, and every candidate is scored against THAT refit: no effect is credited with
+  // what more evaluations of the base model alone would have given.
+  const double kSteps[3] = {0.5, 1.0, 2.0};
+  auto joint_stage = [&](const Effect* e) {
+    Resolved joint;
+    joint.name = "with-" + e->name;
+    joint.tests = cal;
+    joint.params = base_params_;
+    for (std::size_t i = 0; i < e->params.size(); ++i) {
+      const EffectParam& p = e->params[i];
+      if (p.discrete) continue;  // a switch stays on (its value is set in the start model)
+      FreeParam fp;
+      fp.key = "effect:" + e->name + ":" + std::to_string(i);
+      fp.lo = p.lo;
+      fp.hi = p.hi;
+      fp.log = false;
+      joint.params.push_back(fp);
+    }
+    return joint;
+  };
+  std::vector<Model> line_models;
   std::vector<std::size_t> conf_idx;
   for (std::size_t r = 0; r < order.size() && static_cast<int>(conf_idx.size()) < c.confirm_top; ++r) {
-    Cand& cd = cands[order[r]];
+    const Cand& cd = cands[order[r]];
     if (!(cd.s.gain > 0)) continue;
     for (double a : kSteps) {
       std::vector<double> u = ub;
@@ -736,84 +761,89 @@ int Loop::run() {
       const std::vector<double> xc = sp.to_x(u);
       for (std::size_t i = 0; i < xc.size(); ++i) mc.set(sp.p[i].key, xc[i]);
       mc.effect = cd.e;
+      mc.ev.clear();
+      for (const auto& ep : cd.e->params) mc.ev.push_back(ep.discrete ? ep.hi : ep.off);
       const EffectParam& ep = cd.e->params[0];
-      mc.ev = {std::clamp(ep.off + (ep.discrete ? 1.0 : a) * cd.s.delta_e, ep.lo, ep.hi)};
-      conf_models.push_back(mc);
+      mc.ev[0] = std::clamp(ep.off + (ep.discrete ? 1.0 : a) * cd.s.delta_e, ep.lo, ep.hi);
+      line_models.push_back(mc);
     }
     conf_idx.push_back(order[r]);
   }
-  if (!conf_models.empty()) {
-    log("confirming " + std::to_string(conf_idx.size()) + " candidate(s) with the solver (full and half step)");
-    const std::vector<Eval> ce = evaluate(run, tests_, conf_models, cal, c.seeds, "confirm");
+  constexpr std::size_t kLine = sizeof(kSteps) / sizeof(kSteps[0]);
+  Model null_model = base;
+  double J_null = E0.J, ssr_null = ssr0, J_null_heldout = NAN;
+  Json conf_traces = Json::array();
+  if (!conf_idx.empty()) {
+    log("confirming " + std::to_string(conf_idx.size()) + " candidate(s): Gauss-Newton line at 0.5/1/2 x the step, then " +
+        std::to_string(c.confirm_maxeval) + " BOBYQA evaluations each" + (c.confirm_null ? " (and the null refit)" : ""));
+    const std::vector<Eval> le = evaluate(run, tests_, line_models, cal, c.seeds, "confirm-line");
     for (std::size_t k = 0; k < conf_idx.size(); ++k) {
       Cand& cd = cands[conf_idx[k]];
-      const std::size_t best = ce[2 * k + 1].J < ce[2 * k].J ? 2 * k + 1 : 2 * k;
+      std::size_t best = kLine * k;
+      for (std::size_t i = kLine * k; i < kLine * (k + 1); ++i)
+        if (le[i].J < le[best].J) best = i;
+      cd.J_line = le[best].J;
+      cd.step_line = kSteps[best - kLine * k];
+      cd.point = calibrate(run, line_models[best], {joint_stage(cd.e)}, c.confirm_maxeval, 0.5 * c.rho_begin, conf_traces);
+    }
+    if (c.confirm_null)
+      null_model = calibrate(run, base, {Resolved{"null-refit", cal, base_params_}}, c.confirm_maxeval, 0.5 * c.rho_begin,
+                             conf_traces);
+    // the refitted points again in one batch (read from the cache) for their residual vectors, and on
+    // the held-out tests for the report (not used for the selection: the validation error stays held out)
+    std::vector<Model> pts = {null_model};
+    for (std::size_t k : conf_idx) pts.push_back(cands[k].point);
+    const std::vector<Eval> pe = evaluate(run, tests_, pts, cal, c.seeds, "confirm");
+    std::vector<Eval> ph;
+    if (!val.empty()) ph = evaluate(run, tests_, pts, val, c.seeds, "confirm-heldout");
+    J_null = pe[0].J;
+    ssr_null = whitened_ssr(stacked(pe[0].mean, c), noise);
+    if (!ph.empty()) J_null_heldout = ph[0].J;
+    for (std::size_t k = 0; k < conf_idx.size(); ++k) {
+      Cand& cd = cands[conf_idx[k]];
       cd.confirmed = true;
-      cd.point = conf_models[best];
-      cd.J_conf = ce[best].J;
-      cd.ssr_conf = whitened_ssr(stacked(ce[best].mean, c), noise);
-      cd.dchi2_conf = (ssr0 - cd.ssr_conf) * noise.n_eff / noise.n;
+      cd.J_conf = pe[1 + k].J;
+      cd.ssr_conf = whitened_ssr(stacked(pe[1 + k].mean, c), noise);
+      cd.dchi2_conf = (ssr_null - cd.ssr_conf) * noise.n_eff / noise.n;
       cd.pen_conf = cd.dchi2_conf - penalty(static_cast<int>(cd.e->params.size()), noise, c.criterion);
+      if (!ph.empty()) cd.J_heldout = ph[1 + k].J;
     }
   }
   const Cand* winner = nullptr;
   for (const auto& cd : cands)
-    // a winner must beat the noise (whitened, penalised) AND lower the objective itself: whitening
-    // weights blocks by their seed scatter, and a step can lower that sum while J rises
-    if (cd.confirmed && cd.pen_conf > 0 && cd.J_conf < E0.J && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
+    // a winner must beat the noise (whitened, penalised, against the null refit) AND lower the
+    // objective itself: whitening weights blocks by their seed scatter, and a step can lower that
+    // sum while J rises
+    if (cd.confirmed && cd.pen_conf > 0 && cd.J_conf < J_null && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
   std::string verdict;
   if (winner) {
     verdict = "the residual points to '" + winner->e->name + "' (" + winner->e->title + "): confirmed " + c.criterion +
-              " gain " + num(winner->pen_conf, 4) + " noise units, J " + fixed(E0.J, 4) + " -> " + fixed(winner->J_conf, 4) +
-              " before recalibration";
+              " gain " + num(winner->pen_conf, 4) + " noise units over the " + (c.confirm_null ? "null refit" : "base model") +
+              ", J " + fixed(J_null, 4) + " -> " + fixed(winner->J_conf, 4) + " after its confirming recalibration";
   } else {
     std::string raised;
     for (const auto& cd : cands)
-      if (cd.confirmed && cd.pen_conf > 0 && !(cd.J_conf < E0.J))
-        raised += (raised.empty() ? "" : ", ") + cd.e->name + " (J " + fixed(E0.J, 4) + " -> " + fixed(cd.J_conf, 4) + ")";
+      if (cd.confirmed && cd.pen_conf > 0 && !(cd.J_conf < J_null))
+        raised += (raised.empty() ? "" : ", ") + cd.e->name + " (J " + fixed(J_null, 4) + " -> " + fixed(cd.J_conf, 4) + ")";
     verdict = raised.empty() ? "no candidate beats the noise: no effect is added"
                              : "no effect is added: no candidate beats the noise while lowering J; " + raised +
                                    " lowered the noise-whitened residual but raised J";
   }
   log("diagnosis: " + verdict);
 
-  // ---- 4. add the winner and recalibrate
-  Model final_model = base;
+  // ---- 4. add the winner: its confirming recalibration, continued for diagnosis.recalibrate_maxeval
+  // evaluations from the confirmed point (a fresh trust region, half the confirmation's radius)
+  const Model base_best = null_model;  // the best base model found (the null refit, or the calibrated point)
+  Model final_model = base_best;
   Json traces2 = Json::array();
   if (winner) {
-    Resolved joint;
-    joint.name = "with-" + winner->e->name;
-    joint.tests = cal;
-    joint.params = base_params_;
-    // start from the confirmed Gauss-Newton point when it improved on the base model, else from the
-    // calibrated base parameters with the effect at its screened value
-    Model start = winner->point;
-    if (!(winner->J_conf < E0.J)) {
-      const std::vector<double> ev = start.ev;
-      start = base;
-      start.effect = winner->e;
-      start.ev = ev;
-    }
-    for (std::size_t i = 0; i < winner->e->params.size(); ++i) {
-      const EffectParam& p = winner->e->params[i];
-      if (p.discrete) {
-        start.ev[i] = p.hi;
-        continue;
-      }
-      FreeParam fp;
-      fp.key = "effect:" + winner->e->name + ":" + std::to_string(i);
-      fp.lo = p.lo;
-      fp.hi = p.hi;
-      fp.log = false;
-      fp.x0 = start.ev[i];
-      joint.params.push_back(fp);
-    }
-    // from a confirmed point near the optimum: half the first trust radius
-    final_model = calibrate(run, start, {joint}, c.recalibrate_maxeval, 0.5 * c.rho_begin, traces2);
+    final_model = winner->point;
+    if (c.recalibrate_maxeval > 0)
+      final_model = calibrate(run, winner->point, {joint_stage(winner->e)}, c.recalibrate_maxeval, 0.25 * c.rho_begin, traces2);
   }
 
   // ---- 5. errors before and after, calibration and validation, and Table 2 (the starting values)
-  std::vector<Model> models = {m0, base};
+  std::vector<Model> models = {m0, base_best};
   if (winner) models.push_back(final_model);
   const std::vector<Eval> ecal = evaluate(run, tests_, models, cal, c.seeds, "final-cal");
   std::vector<Eval> evalv;
@@ -924,6 +954,14 @@ int Loop::run() {
     nz["block_rho"] = noise.block_rho;
     dg["noise"] = nz;
     dg["J_base"] = E0.J;
+    Json nr = Json::object();
+    nr["enabled"] = c.confirm_null;
+    nr["J"] = J_null;
+    nr["whitened_ssr"] = ssr_null;
+    if (!std::isnan(J_null_heldout)) nr["heldout_J"] = J_null_heldout;
+    nr["point"] = null_model.json();
+    dg["null_refit"] = nr;
+    dg["confirmation"] = conf_traces;
     dg["whitened_ssr_base"] = ssr0;
     dg["criterion"] = c.criterion;
     Json cj = Json::array();
@@ -947,6 +985,9 @@ int Loop::run() {
         x["confirm_dchi2"] = cd.dchi2_conf;
         x["confirm_penalised"] = cd.pen_conf;
         x["confirm_point"] = cd.point.json();
+        x["confirm_line_J"] = cd.J_line;
+        x["confirm_line_step"] = cd.step_line;
+        if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
       }
       cj.push_back(x);
     }
@@ -1040,7 +1081,9 @@ int Loop::run() {
           "(isotropic tests: of eps_v(p)); scales: q/sigma3 "
        << fixed(scales_.q, 3) << ", eps_v " << fixed(scales_.v, 3) << " %, isotropic eps_v " << fixed(scales_.e, 3)
        << " %. `start` = the starting parameters (Table 2 unless the config says otherwise), `base` = calibrated "
-          "base model, `final` = with the winning effect, recalibrated.\n\n";
+          "base model"
+       << (c.confirm_null && !conf_idx.empty() ? " (after the null refit: the base parameters alone with the candidates' confirmation budget)" : "")
+       << ", `final` = with the winning effect, recalibrated.\n\n";
     md << "| model | calibration J | validation J |\n|---|---|---|\n";
     for (std::size_t k = 0; k < models.size(); ++k)
       md << "| " << mnames[k] << " | " << fixed(ecal[k].J, 4) << " | " << (val.empty() ? std::string("-") : fixed(evalv[k].J, 4)) << " |\n";
@@ -1060,7 +1103,7 @@ int Loop::run() {
     if (!val.empty()) rows(val, evalv, "validation");
     md << "\n## Parameters\n\n| parameter | start | base | final |\n|---|---|---|---|\n";
     for (const auto& p : base_params_) {
-      md << "| " << p.key << " | " << num(m0.get(p.key)) << " | " << num(base.get(p.key)) << " | "
+      md << "| " << p.key << " | " << num(m0.get(p.key)) << " | " << num(base_best.get(p.key)) << " | "
          << (winner ? num(final_model.get(p.key)) : std::string("-")) << " |\n";
     }
     if (winner)
@@ -1071,14 +1114,24 @@ int Loop::run() {
        << " (for the mean of " << c.seeds.size() << " seed(s)); " << noise.n << " residual points, n_eff = " << fixed(noise.n_eff, 1)
        << ". Base J = " << fixed(E0.J, 4) << ", whitened SSR = " << num(ssr0, 5) << ". Criterion " << c.criterion
        << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter).\n\n";
-    md << "| rank | effect | screen: explained | screen: d chi2 - pen | step | confirmed J | confirmed d chi2 - pen |\n|---|---|---|---|---|---|---|\n";
+    md << "Confirmation: each of the best " << c.confirm_top << " screened candidates is run along its Gauss-Newton line "
+          "(0.5, 1, 2 x the step) and refitted jointly with the base parameters from the best point of the line ("
+       << c.confirm_maxeval << " BOBYQA evaluations). "
+       << (c.confirm_null ? "The base parameters alone get the same refit (null refit: J = " + fixed(J_null, 4) +
+                                (std::isnan(J_null_heldout) ? std::string() : ", held-out J = " + fixed(J_null_heldout, 4)) +
+                                "); confirmed scores are against it."
+                          : std::string("Confirmed scores are against the calibrated base model."))
+       << " The held-out J of each confirmed point is reported, not used for the selection.\n\n";
+    md << "| rank | effect | screen: explained | screen: d chi2 - pen | GN step | line: best J (x step) | confirmed J | confirmed d chi2 - pen | held-out J |\n|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t r = 0; r < order.size(); ++r) {
       const Cand& cd = cands[order[r]];
       md << "| " << r + 1 << " | " << cd.e->name << " | " << fixed(100 * cd.s.frac_explained, 1) << " %"
          << (cd.s.wrong_sign ? " (wrong sign)" : "") << " | " << num(cd.s.penalised, 4) << " | " << cd.e->params[0].name
          << " = " << num(cd.e->params[0].off + cd.s.delta_e, 3) << " | "
+         << (cd.confirmed ? fixed(cd.J_line, 4) + " (x" + num(cd.step_line, 2) + ")" : std::string("-")) << " | "
          << (cd.confirmed ? fixed(cd.J_conf, 4) : std::string("-")) << " | "
-         << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " |\n";
+         << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " | "
+         << (cd.confirmed && !std::isnan(cd.J_heldout) ? fixed(cd.J_heldout, 4) : std::string("-")) << " |\n";
     }
     if (!not_applicable_.empty()) md << "\nNot applicable to this data: " << join(not_applicable_, ", ") << ".\n";
     md << "\n**Verdict:** " << verdict << ".\n";

@@ -450,6 +450,29 @@ TEST(CalibOptimiser, BobyqaFindsTheMinimumOfABoundedQuadratic) {
   EXPECT_EQ(r.trace_J.size(), static_cast<std::size_t>(r.evals));
 }
 
+TEST(CalibOptimiser, EveryEvaluationIsANewPointAndTheBudgetIsKept) {
+  // NLopt asks for the start again after the loop evaluated it: that repeat must not spend the
+  // budget (a 6-evaluation confirmation of 3 parameters would otherwise lose one of its probes)
+  ParamSpace sp;
+  for (const char* k : {"a", "b", "c"}) {
+    FreeParam p;
+    p.key = k;
+    p.lo = 0;
+    p.hi = 1;
+    sp.p.push_back(p);
+  }
+  int calls = 0;
+  auto f = [&](const std::vector<double>& x) {
+    ++calls;
+    return (x[0] - 0.2) * (x[0] - 0.2) + (x[1] - 0.6) * (x[1] - 0.6) + (x[2] - 0.4) * (x[2] - 0.4);
+  };
+  const OptResult r = minimize_bobyqa(f, sp, {0.5, 0.5, 0.5}, 7, 0.1, 1e-3);
+  EXPECT_EQ(calls, 7);
+  EXPECT_EQ(r.evals, 7);
+  for (std::size_t i = 0; i < r.trace_x.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) EXPECT_NE(r.trace_x[i], r.trace_x[j]) << "points " << j << " and " << i;
+}
+
 // ---------------------------------------------------------------- config
 
 TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {

@@ -62,7 +62,9 @@ struct CalibConfig {
   std::vector<std::string> candidates = {"hertz", "platen", "viscous", "stiffening", "cohesion"};
   std::vector<long> noise_seeds = {2, 3};
   int confirm_top = 2;
-  int recalibrate_maxeval = 16;
+  int confirm_maxeval = 12;        ///< BOBYQA evaluations of each confirming joint recalibration
+  bool confirm_null = true;        ///< the base model alone gets the same refit; candidates are scored against it
+  int recalibrate_maxeval = 16;    ///< further evaluations continuing the winner's confirmation (0: none)
   std::string criterion = "aic";
   double fd_rel_step = 0.05;       ///< relative step of the base-parameter finite differences (normalised coords)
   // [synthesize]
