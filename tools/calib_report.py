@@ -37,7 +37,8 @@ def curves_figure(rows, model, out, title):
             continue
         d = data[r["test_id"]][r["quantity"]]
         d[0].append(float(r["x"]))
-        d[1].append(float(r["measured"]))
+        # run.report_measured = false: curves.csv carries the residual, not the (unlicensed) data
+        d[1].append(float(r["measured"]) if "measured" in r else math.nan)
         d[2].append(float(r["simulated"]) if r["simulated"] not in ("", "nan") else math.nan)
         sets[r["test_id"]] = r["set"]
     quantities = []
@@ -66,7 +67,9 @@ def curves_figure(rows, model, out, title):
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=6, ncol=2)
-    fig.suptitle(title + "  (dots: measured; lines: DEM, solid = calibration, dashed = validation)", fontsize=9)
+    withheld = all("measured" not in r for r in rows)
+    fig.suptitle(title + ("  (DEM only: measured data not redistributed; " if withheld else "  (dots: measured; ")
+                 + "lines: DEM, solid = calibration, dashed = validation)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

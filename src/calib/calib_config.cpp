@@ -195,6 +195,13 @@ const std::vector<Key>& keys() {
       {"run.cache_dir", "\"\"", "simulation cache (results by config hash; rearranged samples): \"\" = $DEM_CALIB_CACHE, "
                                 "else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate",
        [](CalibConfig& c, const toml::value& v) { c.cache_dir = as_str(v, "run.cache_dir"); }},
+      {"run.report_measured", "true", "write the measured curves (on the objective grid) into curves.csv and the figures; "
+                                      "false for data that must not be redistributed: curves.csv then has the residual "
+                                      "(simulated - measured) instead and the figures show the DEM curves only",
+       [](CalibConfig& c, const toml::value& v) {
+         if (!v.is_boolean()) throw InputError("calibration config: 'run.report_measured' must be true or false");
+         c.report_measured = v.as_boolean();
+       }},
   };
   return k;
 }

@@ -1010,7 +1010,11 @@ int Loop::run() {
     {
       std::ofstream cv(o_.out + "/curves.csv");
       cv << std::setprecision(6);
-      cv << "test_id,set,model,quantity,x,measured,simulated\n";
+      // measured values only when the data may be redistributed (run.report_measured); else the residual
+      cv << "test_id,set,model,quantity,x," << (c.report_measured ? "measured" : "residual") << ",simulated\n";
+      auto col = [&](double meas, double sim, bool failed) {
+        return c.report_measured ? meas : (failed ? NAN : sim - meas);
+      };
       auto dump = [&](const std::vector<int>& ids, const std::vector<Eval>& ev, const char* set) {
         for (std::size_t k = 0; k < ev.size(); ++k)
           for (std::size_t t = 0; t < ids.size(); ++t) {
@@ -1018,10 +1022,11 @@ int Loop::run() {
             const TestResidual& r = ev[k].mean[t];
             for (std::size_t g = 0; g < ti.target.grid.size(); ++g) {
               cv << ti.lab->id << "," << set << "," << mnames[k] << "," << (ti.target.shear ? "q_over_sigma3" : "iso_epsv_pct")
-                 << "," << ti.target.grid[g] << "," << ti.target.meas1[g] << "," << (r.failed ? NAN : r.sim1[g]) << "\n";
+                 << "," << ti.target.grid[g] << "," << col(ti.target.meas1[g], r.sim1[g], r.failed) << ","
+                 << (r.failed ? NAN : r.sim1[g]) << "\n";
               if (ti.target.shear)
                 cv << ti.lab->id << "," << set << "," << mnames[k] << ",epsv_pct," << ti.target.grid[g] << ","
-                   << ti.target.meas2[g] << "," << (r.failed ? NAN : r.sim2[g]) << "\n";
+                   << col(ti.target.meas2[g], r.sim2[g], r.failed) << "," << (r.failed ? NAN : r.sim2[g]) << "\n";
             }
           }
       };
