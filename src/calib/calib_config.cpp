@@ -112,6 +112,15 @@ const std::vector<Key>& keys() {
       {"mapping.default_Dr_pct", "70.0", "relative density used for a test whose density cannot be mapped (no Dr0, no "
                                          "e_max/e_min); the report names such tests",
        [](CalibConfig& c, const toml::value& v) { c.default_Dr_pct = as_num(v, "mapping.default_Dr_pct"); range(c.default_Dr_pct, 0, 100, "mapping.default_Dr_pct"); }},
+      {"mapping.remap", "false", "after the base calibration, measure the density tables again with the calibrated "
+                                 "parameters, map every test again and continue the staged calibration "
+                                 "(mapping.remap_maxeval evaluations per stage)",
+       [](CalibConfig& c, const toml::value& v) {
+         if (!v.is_boolean()) throw InputError("calibration config: 'mapping.remap' must be true or false");
+         c.remap = v.as_boolean();
+       }},
+      {"mapping.remap_maxeval", "6", "BOBYQA evaluations per stage after the remap (0: remap and evaluate only)",
+       [](CalibConfig& c, const toml::value& v) { c.remap_maxeval = static_cast<int>(as_int(v, "mapping.remap_maxeval")); range(c.remap_maxeval, 0, 100000, "mapping.remap_maxeval"); }},
       // ---- calibration
       {"calibration.seeds", "[1]", "sample seeds of every calibration evaluation (results averaged per test)",
        [](CalibConfig& c, const toml::value& v) { c.seeds = as_ints(v, "calibration.seeds"); if (c.seeds.empty()) throw InputError("calibration config: 'calibration.seeds' is empty"); }},

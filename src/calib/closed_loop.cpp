@@ -639,16 +639,30 @@ int Loop::run() {
   // ---- 1. lab state -> DEM state
   std::set<TableKey> tkeys;
   for (const auto& t : tests_) tkeys.insert(t.table_key());
-  const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, m0);
-  for (auto& t : tests_) {
-    const DensityTable& tb = tables.at(t.table_key());
-    t.mu_prep = tb.mu_for(t.Dr_lab, t.clamped);
-  }
+  std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, m0);
+  auto map_tests = [&] {
+    for (auto& t : tests_) t.mu_prep = tables.at(t.table_key()).mu_for(t.Dr_lab, t.clamped);
+  };
+  map_tests();
 
   // ---- 2. calibration of the base model (staged)
   Json rep = Json::object();
   Json traces = Json::array();
-  const Model base = calibrate(run, m0, stages_, c.maxeval, c.rho_begin, traces);
+  Model base = calibrate(run, m0, stages_, c.maxeval, c.rho_begin, traces);
+
+  // ---- 2b. (mapping.remap) the DEM void-ratio range moves with the calibrated stiffness (softer
+  // contacts overlap more, SPEC §2): measure the tables again with the calibrated base parameters,
+  // map every test again, and continue the staged calibration with the new preparations
+  std::map<TableKey, DensityTable> tables_start;
+  std::vector<double> mu_start;
+  if (c.remap) {
+    tables_start = tables;
+    for (const auto& t : tests_) mu_start.push_back(t.mu_prep);
+    log("remapping the density at the calibrated point (mapping.remap)");
+    tables = density_tables(run, tkeys, base);
+    map_tests();
+    if (c.remap_maxeval > 0) base = calibrate(run, base, stages_, c.remap_maxeval, 0.5 * c.rho_begin, traces);
+  }
 
   // ---- 3. evaluation and diagnosis at the calibrated point
   std::vector<long> all_seeds = c.seeds;
@@ -892,6 +906,19 @@ int Loop::run() {
       mj.push_back(t);
     }
     rep["density_tables"] = mj;
+    if (c.remap) {
+      Json ms = Json::array();
+      for (const auto& [key, tb] : tables_start) {
+        Json t = Json::object();
+        t["rubber_pct"] = key.first;
+        t["sigma_kPa"] = tb.sigma_kPa;
+        t["e"] = tb.e;
+        t["e_min_dem"] = tb.e_min();
+        t["e_max_dem"] = tb.e_max();
+        ms.push_back(t);
+      }
+      rep["density_tables_at_start_parameters"] = ms;
+    }
     Json tj = Json::array();
     for (std::size_t i = 0; i < tests_.size(); ++i) {
       const TestInfo& t = tests_[i];
@@ -907,6 +934,7 @@ int Loop::run() {
       x["Dr_lab_pct"] = t.Dr_lab;
       x["Dr_defaulted"] = t.Dr_default;
       x["mu_prep"] = t.mu_prep;
+      if (c.remap) x["mu_prep_at_start_parameters"] = mu_start[i];
       x["Dr_outside_dem_range"] = t.clamped;
       // what the DEM reached (first calibration seed of the base model)
       const std::vector<Eval>& ev = t.cal ? ecal : evalv;
@@ -1067,6 +1095,19 @@ int Loop::run() {
          << ", e_max^DEM = " << fixed(tb.e_max(), 4) << "; table mu_prep -> e: ";
       for (std::size_t i = 0; i < tb.mu.size(); ++i) md << (i ? ", " : "") << num(tb.mu[i], 3) << " -> " << fixed(tb.e[i], 4);
       md << "\n\n";
+    }
+    if (c.remap) {
+      md << "**Remapped** (mapping.remap): the tables above are measured with the calibrated base parameters; the "
+            "staged calibration then continued for "
+         << c.remap_maxeval << " evaluations per stage with the new preparations, and every later run (the `start` "
+            "model included) uses them. At the start parameters the range was: ";
+      for (const auto& [key, tb] : tables_start)
+        md << "RC " << num(key.first, 3) << " % at " << num(tb.sigma_kPa) << " kPa: e " << fixed(tb.e_min(), 4) << "-"
+           << fixed(tb.e_max(), 4) << "; ";
+      md << "mu_prep per test (start -> remapped): ";
+      for (std::size_t i = 0; i < tests_.size(); ++i)
+        md << (i ? ", " : "") << tests_[i].lab->id << " " << num(mu_start[i], 3) << " -> " << num(tests_[i].mu_prep, 3);
+      md << ".\n\n";
     }
     md << "| test | set | type | sigma3 [kPa] | RC [%] | Dr lab [%] | mu_prep | e DEM | Dr DEM [%] |\n|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t i = 0; i < tests_.size(); ++i) {

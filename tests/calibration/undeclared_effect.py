@@ -47,6 +47,8 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--max-ratio", type=float, default=0.5)
     ap.add_argument("--keep-cache", action="store_true", help="reuse <work>/cache (development)")
+    ap.add_argument("--candidates", default="",
+                    help="comma-separated candidate effects replacing the config's diagnosis.candidates (the study)")
     a = ap.parse_args()
 
     cache = os.path.join(a.work, "cache")
@@ -65,6 +67,11 @@ def main():
         sys.exit("FAIL: the shared config must not name the effect (the script adds it for the synthesis only)")
     if not text.rstrip().splitlines()[-1:] or "[synthesize]" not in text:
         sys.exit("FAIL: the config needs a [synthesize] section (last in the file)")
+    if a.candidates:
+        cl = ", ".join(f'"{c.strip()}"' for c in a.candidates.split(","))
+        text, n = re.subn(r"^candidates\s*=.*$", f"candidates = [{cl}]", text, flags=re.M)
+        if n != 1:
+            sys.exit("FAIL: --candidates needs exactly one 'candidates = [...]' line in the config")
     syn_cfg = os.path.join(a.work, "synthesize.toml")
     loop_cfg = os.path.join(a.work, "loop.toml")
     extra = f'\neffect = "{a.effect}"\n'

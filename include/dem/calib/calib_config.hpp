@@ -52,6 +52,8 @@ struct CalibConfig {
   std::vector<long> mapping_seeds = {1};
   double mu_r_prep = 0.35;
   double default_Dr_pct = 70.0;
+  bool remap = false;              ///< measure the tables again at the calibrated point and continue
+  int remap_maxeval = 6;           ///< evaluations per stage after the remap
   // [calibration]
   std::vector<long> seeds = {1};
   int maxeval = 20;
