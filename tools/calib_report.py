@@ -46,7 +46,7 @@ def curves_figure(rows, model, out, title):
         for q in data[t]:
             if q not in quantities:
                 quantities.append(q)
-    fig, axes = plt.subplots(1, len(quantities), figsize=(5.5 * len(quantities), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(quantities), figsize=(max(8.0, 5.5 * len(quantities)), 4.6), squeeze=False)
     cmap = plt.get_cmap("tab20")
     for qi, q in enumerate(quantities):
         ax = axes[0][qi]
@@ -68,7 +68,7 @@ def curves_figure(rows, model, out, title):
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=6, ncol=2)
     withheld = all("measured" not in r for r in rows)
-    fig.suptitle(title + ("  (DEM only: measured data not redistributed; " if withheld else "  (dots: measured; ")
+    fig.suptitle(title + ("\n(DEM only: measured data not redistributed; " if withheld else "\n(dots: measured; ")
                  + "lines: DEM, solid = calibration, dashed = validation)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
