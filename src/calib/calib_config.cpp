@@ -29,6 +29,10 @@ long as_int(const toml::value& v, const std::string& key) {
   if (v.is_integer()) return static_cast<long>(v.as_integer());
   throw InputError("calibration config: '" + key + "' must be an integer, got " + kind_of(v));
 }
+bool as_bool(const toml::value& v, const std::string& key) {
+  if (v.is_boolean()) return v.as_boolean();
+  throw InputError("calibration config: '" + key + "' must be true or false, got " + kind_of(v));
+}
 std::string as_str(const toml::value& v, const std::string& key) {
   if (v.is_string()) return v.as_string().str;
   throw InputError("calibration config: '" + key + "' must be a string, got " + kind_of(v));
@@ -115,10 +119,7 @@ const std::vector<Key>& keys() {
       {"mapping.remap", "false", "after the base calibration, measure the density tables again with the calibrated "
                                  "parameters, map every test again and continue the staged calibration "
                                  "(mapping.remap_maxeval evaluations per stage)",
-       [](CalibConfig& c, const toml::value& v) {
-         if (!v.is_boolean()) throw InputError("calibration config: 'mapping.remap' must be true or false");
-         c.remap = v.as_boolean();
-       }},
+       [](CalibConfig& c, const toml::value& v) { c.remap = as_bool(v, "mapping.remap"); }},
       {"mapping.remap_maxeval", "6", "BOBYQA evaluations per stage after the remap (0: remap and evaluate only)",
        [](CalibConfig& c, const toml::value& v) { c.remap_maxeval = static_cast<int>(as_int(v, "mapping.remap_maxeval")); range(c.remap_maxeval, 0, 100000, "mapping.remap_maxeval"); }},
       // ---- calibration
@@ -150,10 +151,7 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.confirm_maxeval = static_cast<int>(as_int(v, "diagnosis.confirm_maxeval")); range(c.confirm_maxeval, 1, 100000, "diagnosis.confirm_maxeval"); }},
       {"diagnosis.confirm_null", "true", "refit the base parameters alone with the same confirmation budget and score "
                                          "every candidate against that refit (no credit for extra evaluations alone)",
-       [](CalibConfig& c, const toml::value& v) {
-         if (!v.is_boolean()) throw InputError("calibration config: 'diagnosis.confirm_null' must be true or false");
-         c.confirm_null = v.as_boolean();
-       }},
+       [](CalibConfig& c, const toml::value& v) { c.confirm_null = as_bool(v, "diagnosis.confirm_null"); }},
       {"diagnosis.recalibrate_maxeval", "16", "further BOBYQA evaluations continuing the winner's confirming recalibration "
                                               "(0: the confirmed point is the final model)",
        [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 0, 100000, "diagnosis.recalibrate_maxeval"); }},
@@ -207,10 +205,7 @@ const std::vector<Key>& keys() {
       {"run.report_measured", "true", "write the measured curves (on the objective grid) into curves.csv and the figures; "
                                       "false for data that must not be redistributed: curves.csv then has the residual "
                                       "(simulated - measured) instead and the figures show the DEM curves only",
-       [](CalibConfig& c, const toml::value& v) {
-         if (!v.is_boolean()) throw InputError("calibration config: 'run.report_measured' must be true or false");
-         c.report_measured = v.as_boolean();
-       }},
+       [](CalibConfig& c, const toml::value& v) { c.report_measured = as_bool(v, "run.report_measured"); }},
   };
   return k;
 }

@@ -892,33 +892,23 @@ int Loop::run() {
     sj["epsv_pct"] = scales_.v;
     sj["iso_epsv_pct"] = scales_.e;
     rep["scales"] = sj;
-    Json mj = Json::array();
-    for (const auto& [key, tb] : tables) {
-      const double rc = key.first;
-      Json t = Json::object();
-      t["rubber_pct"] = rc;
-      t["sigma_kPa"] = tb.sigma_kPa;
-      t["mu_prep"] = tb.mu;
-      t["e"] = tb.e;
-      t["e_raw"] = tb.e_raw;
-      t["e_min_dem"] = tb.e_min();
-      t["e_max_dem"] = tb.e_max();
-      mj.push_back(t);
-    }
-    rep["density_tables"] = mj;
-    if (c.remap) {
-      Json ms = Json::array();
-      for (const auto& [key, tb] : tables_start) {
+    auto tables_json = [](const std::map<TableKey, DensityTable>& tbs) {
+      Json mj = Json::array();
+      for (const auto& [key, tb] : tbs) {
         Json t = Json::object();
         t["rubber_pct"] = key.first;
         t["sigma_kPa"] = tb.sigma_kPa;
+        t["mu_prep"] = tb.mu;
         t["e"] = tb.e;
+        t["e_raw"] = tb.e_raw;
         t["e_min_dem"] = tb.e_min();
         t["e_max_dem"] = tb.e_max();
-        ms.push_back(t);
+        mj.push_back(t);
       }
-      rep["density_tables_at_start_parameters"] = ms;
-    }
+      return mj;
+    };
+    rep["density_tables"] = tables_json(tables);
+    if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(tables_start);
     Json tj = Json::array();
     for (std::size_t i = 0; i < tests_.size(); ++i) {
       const TestInfo& t = tests_[i];
