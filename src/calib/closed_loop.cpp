@@ -1153,7 +1153,8 @@ int Loop::run() {
     md << "Confirmation: each of the best " << c.confirm_top << " screened candidates is run along its Gauss-Newton line "
           "(0.5, 1, 2 x the step) and refitted jointly with the base parameters from the best point of the line ("
        << c.confirm_maxeval << " BOBYQA evaluations). "
-       << (c.confirm_null ? "The base parameters alone get the same refit (null refit: J = " + fixed(J_null, 4) +
+       << (conf_idx.empty() ? std::string("No candidate screened with a positive gain, so none was confirmed and no null refit was run.")
+           : c.confirm_null ? "The base parameters alone get the same refit (null refit: J = " + fixed(J_null, 4) +
                                 (std::isnan(J_null_heldout) ? std::string() : ", held-out J = " + fixed(J_null_heldout, 4)) +
                                 "); confirmed scores are against it."
                           : std::string("Confirmed scores are against the calibrated base model."))
