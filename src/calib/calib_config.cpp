@@ -29,6 +29,10 @@ long as_int(const toml::value& v, const std::string& key) {
   if (v.is_integer()) return static_cast<long>(v.as_integer());
   throw InputError("calibration config: '" + key + "' must be an integer, got " + kind_of(v));
 }
+bool as_bool(const toml::value& v, const std::string& key) {
+  if (v.is_boolean()) return v.as_boolean();
+  throw InputError("calibration config: '" + key + "' must be true or false, got " + kind_of(v));
+}
 std::string as_str(const toml::value& v, const std::string& key) {
   if (v.is_string()) return v.as_string().str;
   throw InputError("calibration config: '" + key + "' must be a string, got " + kind_of(v));
@@ -112,6 +116,12 @@ const std::vector<Key>& keys() {
       {"mapping.default_Dr_pct", "70.0", "relative density used for a test whose density cannot be mapped (no Dr0, no "
                                          "e_max/e_min); the report names such tests",
        [](CalibConfig& c, const toml::value& v) { c.default_Dr_pct = as_num(v, "mapping.default_Dr_pct"); range(c.default_Dr_pct, 0, 100, "mapping.default_Dr_pct"); }},
+      {"mapping.remap", "false", "after the base calibration, measure the density tables again with the calibrated "
+                                 "parameters, map every test again and continue the staged calibration "
+                                 "(mapping.remap_maxeval evaluations per stage)",
+       [](CalibConfig& c, const toml::value& v) { c.remap = as_bool(v, "mapping.remap"); }},
+      {"mapping.remap_maxeval", "6", "BOBYQA evaluations per stage after the remap (0: remap and evaluate only)",
+       [](CalibConfig& c, const toml::value& v) { c.remap_maxeval = static_cast<int>(as_int(v, "mapping.remap_maxeval")); range(c.remap_maxeval, 0, 100000, "mapping.remap_maxeval"); }},
       // ---- calibration
       {"calibration.seeds", "[1]", "sample seeds of every calibration evaluation (results averaged per test)",
        [](CalibConfig& c, const toml::value& v) { c.seeds = as_ints(v, "calibration.seeds"); if (c.seeds.empty()) throw InputError("calibration config: 'calibration.seeds' is empty"); }},
@@ -134,10 +144,17 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.candidates = as_strs(v, "diagnosis.candidates"); }},
       {"diagnosis.noise_seeds", "[2, 3]", "extra sample seeds at the calibrated point: the seed scatter is the noise",
        [](CalibConfig& c, const toml::value& v) { c.noise_seeds = as_ints(v, "diagnosis.noise_seeds"); if (c.noise_seeds.empty()) throw InputError("calibration config: 'diagnosis.noise_seeds' needs at least one seed"); }},
-      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a Gauss-Newton step evaluated with the solver",
+      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a short joint recalibration with the solver",
        [](CalibConfig& c, const toml::value& v) { c.confirm_top = static_cast<int>(as_int(v, "diagnosis.confirm_top")); range(c.confirm_top, 1, 20, "diagnosis.confirm_top"); }},
-      {"diagnosis.recalibrate_maxeval", "16", "BOBYQA evaluations of the recalibration with the winner",
-       [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 1, 100000, "diagnosis.recalibrate_maxeval"); }},
+      {"diagnosis.confirm_maxeval", "12", "BOBYQA evaluations of each confirming recalibration (base parameters + the "
+                                          "effect's, from the best point of its Gauss-Newton line); the null refit gets the same",
+       [](CalibConfig& c, const toml::value& v) { c.confirm_maxeval = static_cast<int>(as_int(v, "diagnosis.confirm_maxeval")); range(c.confirm_maxeval, 1, 100000, "diagnosis.confirm_maxeval"); }},
+      {"diagnosis.confirm_null", "true", "refit the base parameters alone with the same confirmation budget and score "
+                                         "every candidate against that refit (no credit for extra evaluations alone)",
+       [](CalibConfig& c, const toml::value& v) { c.confirm_null = as_bool(v, "diagnosis.confirm_null"); }},
+      {"diagnosis.recalibrate_maxeval", "16", "further BOBYQA evaluations continuing the winner's confirming recalibration "
+                                              "(0: the confirmed point is the final model)",
+       [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 0, 100000, "diagnosis.recalibrate_maxeval"); }},
       {"diagnosis.criterion", "\"aic\"", "penalty for added parameters: aic (2 per parameter) or bic (ln n_eff per parameter)",
        [](CalibConfig& c, const toml::value& v) {
          c.criterion = as_str(v, "diagnosis.criterion");
@@ -185,6 +202,10 @@ const std::vector<Key>& keys() {
       {"run.cache_dir", "\"\"", "simulation cache (results by config hash; rearranged samples): \"\" = $DEM_CALIB_CACHE, "
                                 "else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate",
        [](CalibConfig& c, const toml::value& v) { c.cache_dir = as_str(v, "run.cache_dir"); }},
+      {"run.report_measured", "true", "write the measured curves (on the objective grid) into curves.csv and the figures; "
+                                      "false for data that must not be redistributed: curves.csv then has the residual "
+                                      "(simulated - measured) instead and the figures show the DEM curves only",
+       [](CalibConfig& c, const toml::value& v) { c.report_measured = as_bool(v, "run.report_measured"); }},
   };
   return k;
 }

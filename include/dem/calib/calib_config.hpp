@@ -52,6 +52,8 @@ struct CalibConfig {
   std::vector<long> mapping_seeds = {1};
   double mu_r_prep = 0.35;
   double default_Dr_pct = 70.0;
+  bool remap = false;              ///< measure the tables again at the calibrated point and continue
+  int remap_maxeval = 6;           ///< evaluations per stage after the remap
   // [calibration]
   std::vector<long> seeds = {1};
   int maxeval = 20;
@@ -62,7 +64,9 @@ struct CalibConfig {
   std::vector<std::string> candidates = {"hertz", "platen", "viscous", "stiffening", "cohesion"};
   std::vector<long> noise_seeds = {2, 3};
   int confirm_top = 2;
-  int recalibrate_maxeval = 16;
+  int confirm_maxeval = 12;        ///< BOBYQA evaluations of each confirming joint recalibration
+  bool confirm_null = true;        ///< the base model alone gets the same refit; candidates are scored against it
+  int recalibrate_maxeval = 16;    ///< further evaluations continuing the winner's confirmation (0: none)
   std::string criterion = "aic";
   double fd_rel_step = 0.05;       ///< relative step of the base-parameter finite differences (normalised coords)
   // [synthesize]
@@ -77,6 +81,7 @@ struct CalibConfig {
   // [run]
   int ranks_per_sim = 1;
   std::string cache_dir;     ///< "" = $DEM_CALIB_CACHE, else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate
+  bool report_measured = true;  ///< measured curves in curves.csv / figures (false: residuals only, for unlicensed data)
 
   /// Read a file (every key optional). Throws InputError naming the key.
   static CalibConfig from_file(const std::string& path);
