@@ -37,7 +37,7 @@ def curves_figure(rows, model, out, title):
             continue
         d = data[r["test_id"]][r["quantity"]]
         d[0].append(float(r["x"]))
-        # run.report_measured = false: curves.csv carries the residual, not the (unlicensed) data
+        # run.report_measured = false: curves.csv has no measured column (unlicensed data): DEM curves only
         d[1].append(float(r["measured"]) if "measured" in r else math.nan)
         d[2].append(float(r["simulated"]) if r["simulated"] not in ("", "nan") else math.nan)
         sets[r["test_id"]] = r["set"]

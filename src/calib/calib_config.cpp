@@ -203,8 +203,9 @@ const std::vector<Key>& keys() {
                                 "else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate",
        [](CalibConfig& c, const toml::value& v) { c.cache_dir = as_str(v, "run.cache_dir"); }},
       {"run.report_measured", "true", "write the measured curves (on the objective grid) into curves.csv and the figures; "
-                                      "false for data that must not be redistributed: curves.csv then has the residual "
-                                      "(simulated - measured) instead and the figures show the DEM curves only",
+                                      "false for data that must not be redistributed: curves.csv then has the DEM curves only "
+                                      "(no measured and no per-point residual column, which would give the data back) and the "
+                                      "figures show the DEM curves only",
        [](CalibConfig& c, const toml::value& v) { c.report_measured = as_bool(v, "run.report_measured"); }},
   };
   return k;

@@ -1028,10 +1028,15 @@ int Loop::run() {
     {
       std::ofstream cv(o_.out + "/curves.csv");
       cv << std::setprecision(6);
-      // measured values only when the data may be redistributed (run.report_measured); else the residual
-      cv << "test_id,set,model,quantity,x," << (c.report_measured ? "measured" : "residual") << ",simulated\n";
-      auto col = [&](double meas, double sim, bool failed) {
-        return c.report_measured ? meas : (failed ? NAN : sim - meas);
+      // measured values only when the data may be redistributed (run.report_measured). Without it
+      // the file carries the simulated curves only: a per-point residual next to the simulated value
+      // would give the measured value back (measured = simulated - residual).
+      cv << "test_id,set,model,quantity,x," << (c.report_measured ? "measured," : "") << "simulated\n";
+      auto col = [&](double meas) -> std::string {
+        if (!c.report_measured) return "";
+        std::ostringstream o;
+        o << std::setprecision(6) << meas << ",";
+        return o.str();
       };
       auto dump = [&](const std::vector<int>& ids, const std::vector<Eval>& ev, const char* set) {
         for (std::size_t k = 0; k < ev.size(); ++k)
@@ -1040,11 +1045,10 @@ int Loop::run() {
             const TestResidual& r = ev[k].mean[t];
             for (std::size_t g = 0; g < ti.target.grid.size(); ++g) {
               cv << ti.lab->id << "," << set << "," << mnames[k] << "," << (ti.target.shear ? "q_over_sigma3" : "iso_epsv_pct")
-                 << "," << ti.target.grid[g] << "," << col(ti.target.meas1[g], r.sim1[g], r.failed) << ","
-                 << (r.failed ? NAN : r.sim1[g]) << "\n";
+                 << "," << ti.target.grid[g] << "," << col(ti.target.meas1[g]) << (r.failed ? NAN : r.sim1[g]) << "\n";
               if (ti.target.shear)
                 cv << ti.lab->id << "," << set << "," << mnames[k] << ",epsv_pct," << ti.target.grid[g] << ","
-                   << col(ti.target.meas2[g], r.sim2[g], r.failed) << "," << (r.failed ? NAN : r.sim2[g]) << "\n";
+                   << col(ti.target.meas2[g]) << (r.failed ? NAN : r.sim2[g]) << "\n";
             }
           }
       };

@@ -81,7 +81,7 @@ struct CalibConfig {
   // [run]
   int ranks_per_sim = 1;
   std::string cache_dir;     ///< "" = $DEM_CALIB_CACHE, else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate
-  bool report_measured = true;  ///< measured curves in curves.csv / figures (false: residuals only, for unlicensed data)
+  bool report_measured = true;  ///< measured curves in curves.csv / figures (false: DEM curves only, for unlicensed data)
 
   /// Read a file (every key optional). Throws InputError naming the key.
   static CalibConfig from_file(const std::string& path);
