@@ -1,5 +1,6 @@
 #include "dem/io/snapshot.hpp"
 
+#include <algorithm>
 #include <sstream>
 
 #include "dem/core/bytes.hpp"
@@ -70,6 +71,29 @@ SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const
       }
     }
   }
+  // Rows in id order (particles) and (lower id, higher id) order (contacts), not in rank order, so a
+  // snapshot does not depend on the rank count or on how the particles happen to be partitioned
+  // (a restarted run may repartition at other steps than an uninterrupted one).
+  auto order = [](std::size_t n, auto less) {
+    std::vector<std::size_t> perm(n);
+    for (std::size_t k = 0; k < n; ++k) perm[k] = k;
+    std::sort(perm.begin(), perm.end(), less);
+    return perm;
+  };
+  auto apply = [](const std::vector<std::size_t>& perm, auto& vec, std::size_t width) {
+    auto out = vec;
+    for (std::size_t k = 0; k < perm.size(); ++k)
+      for (std::size_t c = 0; c < width; ++c) out[width * k + c] = vec[width * perm[k] + c];
+    vec.swap(out);
+  };
+  const auto pp = order(id.size(), [&](std::size_t a, std::size_t b) { return id[a] < id[b]; });
+  apply(pp, id, 1); apply(pp, mat, 1); apply(pp, rad, 1);
+  for (auto* vec : {&x, &v, &om, &f}) apply(pp, *vec, 3);
+  const auto pc = order(lo.size(), [&](std::size_t a, std::size_t b) {
+    return lo[a] != lo[b] ? lo[a] < lo[b] : hi[a] < hi[b];
+  });
+  apply(pc, lo, 1); apply(pc, hi, 1); apply(pc, ct, 1); apply(pc, fn, 1);
+  for (auto* vec : {&ft, &n, &br}) apply(pc, *vec, 3);
   info.n_particles = static_cast<long>(id.size());
   info.n_contacts = static_cast<long>(lo.size());
   const std::string path = dir + "/" + rel, tmp = path + ".tmp";

@@ -177,12 +177,21 @@ def main():
     # the shearing servo: from a checkpoint in the shear, with walls too slow to follow
     if not a.only or a.only == "shear_servo":
         sh = os.path.join(ctx.work, "shear_setup")
-        rc, out, err = ctx.run(1, [a.shear_config, "--set", f"output.dir={sh}", "--quiet", "--halt-after-steps", "12000"])
-        ck = checkpoints(sh)[-1] if rc == 3 and checkpoints(sh) else None
-        with h5py.File(ck, "r") as f:
-            stage = f.attrs["stage"]
-        if (stage.decode() if isinstance(stage, bytes) else str(stage)) != "shear":
-            sys.exit(f"setup: {ck} is not in the shear stage")
+        # the whole tiny test with a checkpoint every 500 steps; the first checkpoint in the shear
+        # stage is the start (found by its stage attribute, so the stage lengths do not matter)
+        rc, out, err = ctx.run(1, [a.shear_config, "--set", f"output.dir={sh}", "--quiet",
+                                   "--set", "checkpoint.interval_steps=500"])
+        if rc != 0:
+            sys.exit(f"setup: the shear set-up run failed (exit {rc}): {err[-500:]}")
+
+        def stage_of(path):
+            with h5py.File(path, "r") as f:
+                st = f.attrs["stage"]
+            return st.decode() if isinstance(st, bytes) else str(st)
+        in_shear = [c for c in checkpoints(sh) if stage_of(c) == "shear"]
+        if not in_shear:
+            sys.exit(f"setup: no checkpoint of {sh} is in the shear stage")
+        ck = in_shear[0]
         cases.append(("shear_servo", ["--restart", ck, "--set", "servo.v_max=1e-6", "--set", "servo.v_max_platen_factor=1e-6",
                                       "--set", "faults.servo_max_steps=300"],
                       [r"servo of the [yz] walls \(sigma[23]\) did not reach its target [0-9.]+ kPa within "

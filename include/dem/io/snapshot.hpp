@@ -2,6 +2,7 @@
 /// Snapshots of particles and contacts (issue 4 item 4, issue 5 item 6): one HDF5 file per
 /// snapshot, gathered to rank 0, written atomically, plus an XDMF index so ParaView opens the
 /// series (particles as a Polyvertex point cloud with radius, material, velocity, spin, id).
+/// Rows are in id order (contacts in (lower id, higher id) order), whatever the rank count.
 #include <string>
 #include <vector>
 
