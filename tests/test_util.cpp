@@ -47,4 +47,21 @@ std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sa
   return out;
 }
 
+std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, std::int64_t id_mul, std::int64_t id_add) {
+  std::vector<Simulation::InitialParticle> parts;
+  parts.reserve(smp.particles.size());
+  for (const auto& g : smp.particles) {
+    Simulation::InitialParticle p;
+    p.id = id_mul * g.id + id_add;
+    p.mat = g.mat;
+    p.radius0 = g.radius;
+    p.mass = sphere_mass(g.mat == Material::Sand ? 2620.0 : 1330.0, g.radius);
+    p.inertia = sphere_inertia(p.mass, g.radius);
+    p.x = g.x;
+    p.v = p.w = Vec3::Zero();
+    parts.push_back(p);
+  }
+  return parts;
+}
+
 }  // namespace dem::test

@@ -3,6 +3,7 @@
 #include <random>
 #include <vector>
 
+#include "dem/particles/sample_generator.hpp"
 #include "dem/sim/simulation.hpp"
 
 namespace dem::test {
@@ -38,5 +39,10 @@ inline SimSettings settings(double dt, double skin, double damping = 0.0) {
 std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sand, int n_rubber, double r_sand_min,
                                                         double r_sand_max, double r_rub_min, double r_rub_max,
                                                         std::uint64_t seed, double max_speed = 0.0);
+
+/// The particles of a generated sample at rest (densities 2620 / 1330 kg/m^3), ids mapped to
+/// id_mul * id + id_add (id_mul > 1 gives non-contiguous ids).
+std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, std::int64_t id_mul = 1,
+                                                           std::int64_t id_add = 0);
 
 }  // namespace dem::test

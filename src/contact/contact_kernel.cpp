@@ -3,6 +3,7 @@
 #include <cmath>
 #include <algorithm>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 
 #include "dem/core/error.hpp"
@@ -119,11 +120,9 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
     ps.f[a].setZero();
     ps.t[a].setZero();
   }
-  if (pairs.type.size() != pairs.size()) {
-    pairs.type.resize(pairs.size());
-    for (std::size_t k = 0; k < pairs.size(); ++k)
-      pairs.type[k] = static_cast<std::uint8_t>(pair_type(ps.mat[pairs.i[k]], ps.mat[pairs.j[k]]));
-  }
+  // pairs.type is filled in one place, sort_pairs_by_id (the neighbour rebuild)
+  if (pairs.type.size() != pairs.size())
+    throw std::logic_error("compute_pair_contacts: pair types missing (build the list with sort_pairs_by_id)");
   bool options = false;
   for (const auto& p : table.type) options |= uses_options(p);
   if (options) {

@@ -123,17 +123,7 @@ Scenario make_scenario(double scale, std::uint64_t seed) {
   spec.seed = seed;
   const Sample smp = generate_sample(spec);
   sc.box = spec.box;
-  for (const auto& g : smp.particles) {
-    Simulation::InitialParticle p;
-    p.id = 3 * g.id + 11;  // non-contiguous ids
-    p.mat = g.mat;
-    p.radius0 = g.radius;
-    p.mass = sphere_mass(g.mat == Material::Sand ? 2620.0 : 1330.0, g.radius);
-    p.inertia = sphere_inertia(p.mass, g.radius);
-    p.x = g.x;
-    p.v = p.w = Vec3::Zero();
-    sc.parts.push_back(p);
-  }
+  sc.parts = test::initial_particles(smp, 3, 11);  // non-contiguous ids
   sc.s = test::settings(1.0, 1e-4, 0.7);
   Simulation probe(Comm::self(), sc.s);
   probe.initialize(sc.parts, Walls::from_box(sc.box));

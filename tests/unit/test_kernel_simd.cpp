@@ -21,18 +21,7 @@ TEST(KernelSimd, SameBitsAsScalar) {
   spec.placement_factor = 0.9;
   spec.seed = 3;
   const Sample smp = generate_sample(spec);
-  std::vector<Simulation::InitialParticle> parts;
-  for (const auto& g : smp.particles) {
-    Simulation::InitialParticle p;
-    p.id = g.id;
-    p.mat = g.mat;
-    p.radius0 = g.radius;
-    p.mass = sphere_mass(g.mat == Material::Sand ? 2620.0 : 1330.0, g.radius);
-    p.inertia = sphere_inertia(p.mass, g.radius);
-    p.x = g.x;
-    p.v = p.w = Vec3::Zero();
-    parts.push_back(p);
-  }
+  const std::vector<Simulation::InitialParticle> parts = test::initial_particles(smp);
   auto run = [&](SimdLevel level) {
     set_simd_level(level);
     SimSettings s = test::settings(1.0, 1e-4, 0.7);

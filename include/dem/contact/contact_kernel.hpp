@@ -16,6 +16,7 @@ class Config;
 /// results F (force on j) and Fn per pair. A pair that separates loses its history (SPEC §2).
 /// Sets ps.f and ps.t of every local particle to the sum of its pair forces and torques, added in
 /// pair-list order (partner-id order, see PairList).
+/// The list must come from sort_pairs_by_id, which also fills pairs.type (std::logic_error otherwise).
 void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
 
 /// Parameters of each of the six walls (wall-particle column of Table 2; the platen-friction
