@@ -8,7 +8,9 @@
 // contact_kernel.cpp and contact_law<false>) in the same order, without FMA contraction, so the
 // results are bit-identical to the scalar path at every target (tests/unit/test_kernel_simd.cpp
 // checks each); the forces are then added to the particles lane by lane in list order, so the
-// per-particle summation order — and hence rank-count invariance — is unchanged.
+// per-particle summation order — and hence rank-count invariance — is unchanged. The kernel runs
+// in two passes (pair_loop below): a touch test over the whole list that compacts the touching
+// pairs' indices, then the law on those only, so lanes are not spent on pairs in the skin.
 /// The Vec3 rows base[i0..3] of four particles as three lanes-vectors x, y, z, from 128-bit loads
 /// of (x, y) and (y, z) and in-lane unpacks (cheaper than three gathers; never reads past a row).
 DEM_SIMD_TARGET inline void load3(const double* base, const std::int32_t* idx, __m256d& x, __m256d& y, __m256d& z) {
@@ -25,10 +27,14 @@ DEM_SIMD_TARGET inline void load3(const double* base, const std::int32_t* idx, _
   z = _mm256_unpackhi_pd(lo2, hi2);
 }
 
-/// Two consecutive doubles (at offset off) of four consecutive 6-double history rows as lanes.
-DEM_SIMD_TARGET inline void load_hist2(const double* h, int off, __m256d& a, __m256d& b) {
-  const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + off)), _mm_loadu_pd(h + 12 + off), 1);
-  const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h + 6 + off)), _mm_loadu_pd(h + 18 + off), 1);
+/// Two consecutive doubles (at offset off) of the 6-double history rows of pairs q[0..3] as lanes.
+DEM_SIMD_TARGET inline void load_hist2(const double* H, const std::int32_t* q, int off, __m256d& a, __m256d& b) {
+  const double* h0 = H + 6 * static_cast<std::ptrdiff_t>(q[0]) + off;
+  const double* h1 = H + 6 * static_cast<std::ptrdiff_t>(q[1]) + off;
+  const double* h2 = H + 6 * static_cast<std::ptrdiff_t>(q[2]) + off;
+  const double* h3 = H + 6 * static_cast<std::ptrdiff_t>(q[3]) + off;
+  const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h0)), _mm_loadu_pd(h2), 1);
+  const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(h1)), _mm_loadu_pd(h3), 1);
   a = _mm256_unpacklo_pd(lo, hi);
   b = _mm256_unpackhi_pd(lo, hi);
 }
@@ -77,10 +83,20 @@ DEM_SIMD_TARGET inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d l
 }
 
 
-/// Pairs [0, n4) in blocks of four (pairs.type filled by the caller, compute_pair_contacts);
-/// returns the number of pairs done (a multiple of 4). Throws
-/// nothing: a lane with coincident centres makes it stop before that block (the scalar loop
-/// then raises the error).
+/// The paper's law for the touching pairs [0, n4) in two passes, and the number of the first pair
+/// the caller's scalar loop must continue from (the scalar loop is a no-op on the pairs before it).
+///
+/// Pass 1 (the touch test) runs over every listed pair, four at a time: a pair that does not touch
+/// is made inactive with its history cleared (exactly what the scalar loop does), and the indices
+/// of the touching ones are written, in list order, to pairs.touching. Pass 2 runs the law on
+/// those indices four at a time, so no lane evaluates the law for a pair that only lies in the
+/// skin (a quarter to a third of the list in a dense packing). Forces are added to the particles
+/// lane by lane in list order, as before: the touching pairs keep their order, and a skipped pair
+/// added nothing (it added -0.0 in the one-pass kernel), so every particle's sum is bit for bit
+/// the scalar loop's. The last < 4 touching pairs are left to the scalar loop (returned index).
+/// Throws nothing: if a touching pair might have coincident centres (dist2 at or below
+/// (2e-12 rsum)^2, a superset of the scalar test dist <= 1e-12 rsum) or a NaN, it returns 0 before
+/// touching any force, and the scalar loop redoes the list and raises the error.
 DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
   const std::size_t np = pairs.size();
   const double* __restrict X = ps.x.data()->data();
@@ -98,6 +114,46 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
   double* __restrict pFn = pairs.Fn.data();
   static_assert(sizeof(ContactHistory) == 6 * sizeof(double));
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  if (pairs.touching.size() < np + 4) pairs.touching.resize(np + 4);
+  std::int32_t* __restrict tq = pairs.touching.data();
+  const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
+  const __m256d pi_v = _mm256_set1_pd(std::numbers::pi), dt_v = _mm256_set1_pd(dt);
+  const __m256d bad_frac = _mm256_set1_pd(2e-12);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+
+  // ---- pass 1: touch test (same operations as the law's: dist2 = (dx^2 + dy^2) + dz^2 < rsum^2)
+  const std::size_t n4 = np & ~static_cast<std::size_t>(3);
+  std::size_t m = 0;
+  int any_bad = 0;
+  for (std::size_t k = 0; k < n4; k += 4) {
+    const __m128i ia = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pi + k));
+    const __m128i ib = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pj + k));
+    __m256d xax, xay, xaz, xbx, xby, xbz;
+    load3(X, pi + k, xax, xay, xaz);
+    load3(X, pj + k, xbx, xby, xbz);
+    const __m256d dist2 = norm2(_mm256_sub_pd(xbx, xax), _mm256_sub_pd(xby, xay), _mm256_sub_pd(xbz, xaz));
+    const __m256d rsum = _mm256_add_pd(_mm256_i32gather_pd(R, ia, 8), _mm256_i32gather_pd(R, ib, 8));
+    // touching = !(dist2 >= rsum^2), the scalar loop's test: a NaN lane counts as touching, and
+    // then as bad (!(dist2 > tr^2)), so the scalar loop meets it and raises, on any rank count
+    const __m256d touch = _mm256_cmp_pd(dist2, _mm256_mul_pd(rsum, rsum), _CMP_NGE_UQ);
+    const __m256d tr = _mm256_mul_pd(bad_frac, rsum);
+    any_bad |= _mm256_movemask_pd(_mm256_and_pd(touch, _mm256_cmp_pd(dist2, _mm256_mul_pd(tr, tr), _CMP_NGT_UQ)));
+    const int tmask = _mm256_movemask_pd(touch);
+    for (int l = 0; l < 4; ++l) {
+      const std::size_t q = k + l;
+      const int on = tmask >> l & 1;
+      tq[m] = static_cast<std::int32_t>(q);  // branch-free compaction
+      m += static_cast<std::size_t>(on);
+      if (!on && active[q]) {
+        active[q] = 0;
+        for (int c = 0; c < 6; ++c) H[6 * q + c] = 0.0;
+      }
+    }
+  }
+  if (any_bad) return 0;
+  const std::size_t m4 = m & ~static_cast<std::size_t>(3);
+
+  // ---- pass 2: the law (contact_law<false>) on four touching pairs at a time
   alignas(32) double E[kNumContactTypes], inv_kap[kNumContactTypes], mu[kNumContactTypes], mur[kNumContactTypes];
   for (int c = 0; c < kNumContactTypes; ++c) {
     E[c] = table.type[c].E_star;
@@ -105,44 +161,29 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
     mu[c] = table.type[c].mu;
     mur[c] = table.type[c].mu_r;
   }
-  const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
-  const __m256d pi_v = _mm256_set1_pd(std::numbers::pi), dt_v = _mm256_set1_pd(dt);
-  const __m256d tiny = _mm256_set1_pd(1e-12);
-  const __m256d sign = _mm256_set1_pd(-0.0);
-  const std::size_t n4 = np & ~static_cast<std::size_t>(3);
-  std::size_t k = 0;
-  for (; k < n4; k += 4) {
-    const __m128i ia = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pi + k));
-    const __m128i ib = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pj + k));
+  for (std::size_t t = 0; t < m4; t += 4) {
+    const std::int32_t* q = tq + t;
+    const std::int32_t ai[4] = {pi[q[0]], pi[q[1]], pi[q[2]], pi[q[3]]};
+    const std::int32_t bi[4] = {pj[q[0]], pj[q[1]], pj[q[2]], pj[q[3]]};
+    const __m128i ia = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ai));
+    const __m128i ib = _mm_loadu_si128(reinterpret_cast<const __m128i*>(bi));
     __m256d xax, xay, xaz, xbx, xby, xbz;
-    load3(X, pi + k, xax, xay, xaz);
-    load3(X, pj + k, xbx, xby, xbz);
+    load3(X, ai, xax, xay, xaz);
+    load3(X, bi, xbx, xby, xbz);
     const __m256d dx = _mm256_sub_pd(xbx, xax);
     const __m256d dy = _mm256_sub_pd(xby, xay);
     const __m256d dz = _mm256_sub_pd(xbz, xaz);
     const __m256d Ra = _mm256_i32gather_pd(R, ia, 8), Rb = _mm256_i32gather_pd(R, ib, 8);
     const __m256d rsum = _mm256_add_pd(Ra, Rb);
-    const __m256d dist2 = norm2(dx, dy, dz);
-    const __m256d touch = _mm256_cmp_pd(dist2, _mm256_mul_pd(rsum, rsum), _CMP_LT_OQ);
-    const int tmask = _mm256_movemask_pd(touch);
-    if (tmask == 0) {  // no lane touches: all four inactive, histories cleared
-      for (int l = 0; l < 4; ++l) active[k + l] = 0;
-      for (int c = 0; c < 24; ++c) H[6 * k + c] = 0.0;
-      continue;
-    }
-    const __m256d dist = _mm256_sqrt_pd(dist2);
-    // coincident centres in a touching lane: leave this block to the scalar loop (it throws)
-    const __m256d bad = _mm256_andnot_pd(_mm256_cmp_pd(dist, _mm256_mul_pd(tiny, rsum), _CMP_GT_OQ), touch);
-    if (_mm256_movemask_pd(bad)) return k;
-    const __m256d sd = _mm256_blendv_pd(one, dist, touch);
-    const __m256d inv = _mm256_div_pd(one, sd);
+    const __m256d dist = _mm256_sqrt_pd(norm2(dx, dy, dz));
+    const __m256d inv = _mm256_div_pd(one, dist);
     const __m256d nx = _mm256_mul_pd(dx, inv), ny = _mm256_mul_pd(dy, inv), nz = _mm256_mul_pd(dz, inv);
     const __m256d g = _mm256_sub_pd(rsum, dist);
     const __m256d r_area = _mm256_min_pd(Ra, Rb);
     const __m256d inv_rsum = _mm256_div_pd(one, rsum);
     const __m256d R_eff = _mm256_mul_pd(_mm256_mul_pd(Ra, Rb), inv_rsum);
     // per-lane parameters of the contact type
-    const std::int32_t ty[4] = {ptype[k], ptype[k + 1], ptype[k + 2], ptype[k + 3]};
+    const std::int32_t ty[4] = {ptype[q[0]], ptype[q[1]], ptype[q[2]], ptype[q[3]]};
     const __m128i it = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ty));
     const __m256d E_v = _mm256_i32gather_pd(E, it, 8), ikap_v = _mm256_i32gather_pd(inv_kap, it, 8);
     const __m256d mu_v = _mm256_i32gather_pd(mu, it, 8), mur_v = _mm256_i32gather_pd(mur, it, 8);
@@ -153,10 +194,10 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
     const __m256d cix = _mm256_mul_pd(la, nx), ciy = _mm256_mul_pd(la, ny), ciz = _mm256_mul_pd(la, nz);
     const __m256d cjx = _mm256_mul_pd(lb, nx), cjy = _mm256_mul_pd(lb, ny), cjz = _mm256_mul_pd(lb, nz);
     __m256d wax, way, waz, wbx, wby, wbz, vax, vay, vaz, vbx, vby, vbz;
-    load3(W, pi + k, wax, way, waz);
-    load3(W, pj + k, wbx, wby, wbz);
-    load3(V, pi + k, vax, vay, vaz);
-    load3(V, pj + k, vbx, vby, vbz);
+    load3(W, ai, wax, way, waz);
+    load3(W, bi, wbx, wby, wbz);
+    load3(V, ai, vax, vay, vaz);
+    load3(V, bi, vbx, vby, vbz);
     // v_rel = (v_j + w_j x c_j) - (v_i + w_i x c_i)
     const __m256d vx = _mm256_sub_pd(
         _mm256_add_pd(vbx, _mm256_sub_pd(_mm256_mul_pd(wby, cjz), _mm256_mul_pd(wbz, cjy))),
@@ -178,9 +219,9 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
     const __m256d vty = _mm256_sub_pd(vy, _mm256_mul_pd(vn, ny));
     const __m256d vtz = _mm256_sub_pd(vz, _mm256_mul_pd(vn, nz));
     __m256d fsx, fsy, fsz, mx, my, mz;
-    load_hist2(H + 6 * k, 0, fsx, fsy);
-    load_hist2(H + 6 * k, 2, fsz, mx);
-    load_hist2(H + 6 * k, 4, my, mz);
+    load_hist2(H, q, 0, fsx, fsy);
+    load_hist2(H, q, 2, fsz, mx);
+    load_hist2(H, q, 4, my, mz);
     rotate(fsx, fsy, fsz, nx, ny, nz);
     const __m256d ksdt = _mm256_mul_pd(ks, dt_v);
     fsx = _mm256_sub_pd(fsx, _mm256_mul_pd(ksdt, vtx));
@@ -206,52 +247,41 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
     const __m256d Fz = _mm256_add_pd(_mm256_mul_pd(Fn, nz), fsz);
     // torques: t_j += (c_j x F) + M ; t_i += (c_i x (-F)) - M
     const __m256d nFx = _mm256_xor_pd(Fx, sign), nFy = _mm256_xor_pd(Fy, sign), nFz = _mm256_xor_pd(Fz, sign);
-    const __m256d tbx = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjy, Fz), _mm256_mul_pd(cjz, Fy)), mx);
-    const __m256d tby = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjz, Fx), _mm256_mul_pd(cjx, Fz)), my);
-    const __m256d tbz = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjx, Fy), _mm256_mul_pd(cjy, Fx)), mz);
-    const __m256d tax = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciy, nFz), _mm256_mul_pd(ciz, nFy)), mx);
-    const __m256d tay = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciz, nFx), _mm256_mul_pd(cix, nFz)), my);
-    const __m256d taz = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(cix, nFy), _mm256_mul_pd(ciy, nFx)), mz);
-    // Lanes that do not touch: the history is cleared and inactive (as in the scalar loop), and
-    // -0.0 is added to their particles, which leaves every value bit for bit as it was
-    // (x + -0.0 == x, also for x = +-0.0); the particle update is then branch-free (the touching
-    // pattern is random, and a mispredicted branch per lane cost more than the adds). f_a -= F
-    // is done as f_a += (-F), the same IEEE operation.
-    const __m256d mz0 = sign;  // -0.0
-    alignas(32) double s[22][4];
-    _mm256_store_pd(s[0], _mm256_blendv_pd(mz0, Fx, touch));
-    _mm256_store_pd(s[1], _mm256_blendv_pd(mz0, Fy, touch));
-    _mm256_store_pd(s[2], _mm256_blendv_pd(mz0, Fz, touch));
-    _mm256_store_pd(s[3], _mm256_blendv_pd(mz0, tbx, touch));
-    _mm256_store_pd(s[4], _mm256_blendv_pd(mz0, tby, touch));
-    _mm256_store_pd(s[5], _mm256_blendv_pd(mz0, tbz, touch));
-    _mm256_store_pd(s[6], _mm256_blendv_pd(mz0, tax, touch));
-    _mm256_store_pd(s[7], _mm256_blendv_pd(mz0, tay, touch));
-    _mm256_store_pd(s[8], _mm256_blendv_pd(mz0, taz, touch));
-    _mm256_store_pd(s[9], _mm256_blendv_pd(zero, fsx, touch));
-    _mm256_store_pd(s[10], _mm256_blendv_pd(zero, fsy, touch));
-    _mm256_store_pd(s[11], _mm256_blendv_pd(zero, fsz, touch));
-    _mm256_store_pd(s[12], _mm256_blendv_pd(zero, mx, touch));
-    _mm256_store_pd(s[13], _mm256_blendv_pd(zero, my, touch));
-    _mm256_store_pd(s[14], _mm256_blendv_pd(zero, mz, touch));
-    _mm256_store_pd(s[15], _mm256_blendv_pd(zero, Fn, touch));
-    _mm256_store_pd(s[16], _mm256_blendv_pd(mz0, nFx, touch));
-    _mm256_store_pd(s[17], _mm256_blendv_pd(mz0, nFy, touch));
-    _mm256_store_pd(s[18], _mm256_blendv_pd(mz0, nFz, touch));
+    alignas(32) double s[19][4];
+    _mm256_store_pd(s[0], Fx);
+    _mm256_store_pd(s[1], Fy);
+    _mm256_store_pd(s[2], Fz);
+    _mm256_store_pd(s[3], _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjy, Fz), _mm256_mul_pd(cjz, Fy)), mx));
+    _mm256_store_pd(s[4], _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjz, Fx), _mm256_mul_pd(cjx, Fz)), my));
+    _mm256_store_pd(s[5], _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(cjx, Fy), _mm256_mul_pd(cjy, Fx)), mz));
+    _mm256_store_pd(s[6], _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciy, nFz), _mm256_mul_pd(ciz, nFy)), mx));
+    _mm256_store_pd(s[7], _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(ciz, nFx), _mm256_mul_pd(cix, nFz)), my));
+    _mm256_store_pd(s[8], _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(cix, nFy), _mm256_mul_pd(ciy, nFx)), mz));
+    _mm256_store_pd(s[9], fsx);
+    _mm256_store_pd(s[10], fsy);
+    _mm256_store_pd(s[11], fsz);
+    _mm256_store_pd(s[12], mx);
+    _mm256_store_pd(s[13], my);
+    _mm256_store_pd(s[14], mz);
+    _mm256_store_pd(s[15], Fn);
+    _mm256_store_pd(s[16], nFx);
+    _mm256_store_pd(s[17], nFy);
+    _mm256_store_pd(s[18], nFz);
     for (int l = 0; l < 4; ++l) {
-      const std::size_t q = k + l;
-      active[q] = static_cast<std::uint8_t>(tmask >> l & 1);
-      double* h = H + 6 * q;
+      const std::size_t p = static_cast<std::size_t>(q[l]);
+      active[p] = 1;
+      double* h = H + 6 * p;
       h[0] = s[9][l]; h[1] = s[10][l]; h[2] = s[11][l]; h[3] = s[12][l]; h[4] = s[13][l]; h[5] = s[14][l];
-      pF[3 * q] = s[0][l]; pF[3 * q + 1] = s[1][l]; pF[3 * q + 2] = s[2][l];  // read only where active
-      pFn[q] = s[15][l];
-      const std::size_t a = static_cast<std::size_t>(pi[q]), b = static_cast<std::size_t>(pj[q]);
+      pF[3 * p] = s[0][l]; pF[3 * p + 1] = s[1][l]; pF[3 * p + 2] = s[2][l];
+      pFn[p] = s[15][l];
+      const std::size_t a = static_cast<std::size_t>(ai[l]), b = static_cast<std::size_t>(bi[l]);
       Fp[3 * b] += s[0][l]; Fp[3 * b + 1] += s[1][l]; Fp[3 * b + 2] += s[2][l];
       Tp[3 * b] += s[3][l]; Tp[3 * b + 1] += s[4][l]; Tp[3 * b + 2] += s[5][l];
       Fp[3 * a] += s[16][l]; Fp[3 * a + 1] += s[17][l]; Fp[3 * a + 2] += s[18][l];
       Tp[3 * a] += s[6][l]; Tp[3 * a + 1] += s[7][l]; Tp[3 * a + 2] += s[8][l];
     }
   }
-  return k;
+  // the scalar loop continues at the first touching pair not done here (pairs before it that do
+  // not touch are inactive already: the scalar loop leaves them as they are)
+  return m4 < m ? static_cast<std::size_t>(tq[m4]) : n4;
 }
-

@@ -21,6 +21,7 @@ constexpr int kNMax = 5;                                    // max disp, max ove
 struct Broadcast {
   double vel[kNumWalls];
   std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt, fault;
+  std::uint8_t ctrl_error;  ///< the controller threw on rank 0: its message follows (one more bcast)
 };
 
 Box grid_region(const Box& walls, double reach) {
@@ -300,12 +301,15 @@ void Simulation::step(Controller& ctrl) {
     b.snapshot = f.snapshot;
     b.halt = f.halt;
     b.fault = maxes[4] > 0 ? 1 : 0;
+    b.ctrl_error = err.empty() ? 0 : 1;
   }
-  comm_.bcast_string(err);
-  if (!err.empty())
+  // one broadcast per step; the controller's message (rare) only when there is one
+  comm_.bcast(&b, sizeof b, 0);
+  if (b.ctrl_error) {
+    comm_.bcast_string(err);
     throw FaultError("numerical fault at step " + std::to_string(step_) + " (time " + std::to_string(time_) +
                      " s): " + err);
-  comm_.bcast(&b, sizeof b, 0);
+  }
   if (b.fault) check_health(false);  // a rank holds a kernel error: diagnose (throws on every rank)
   for (int k = 0; k < kNumWalls; ++k) walls_.vel[k] = b.vel[k];
   walls_.move(s_.dt);

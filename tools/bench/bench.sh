@@ -5,7 +5,7 @@
 # and prints particle-steps/s, our time per stage, imbalance, ghosts, memory and the ratios.
 #
 #   tools/bench/bench.sh [--workload standard|mix|both] [--repeats 3] [--steps 2000]
-#                        [--ranks "1 2"] [--peers "liggghts lammps"] [--out DIR] [--no-cartesian]
+#                        [--ranks "1 2"] [--peers "liggghts lammps"] [--out DIR] [--no-cartesian] [--no-ceiling]
 #                        [--baseline NAME=PATH ...]   (an older dem_bench, timed at 1 rank as ours-NAME:
 #                                                      before/after ratios; standard workload only)
 #
@@ -13,11 +13,15 @@
 #             PEERS_README.md), the x walls moving in at 0.02 m/s, dt 1e-6 s, skin 0.15 mm.
 #   mix:      the 30 % rubber mixture (Table 1 RC 30 % counts: 18,995 sand + 631 rubber, size
 #             ratio ~3), same box, generated and loaded the same way (MIX=1 prepare.sh).
+#   ceiling:  with 2 in --ranks, each repeat also runs two independent 1-rank copies of ours at once,
+#             one pinned to each core (ours-pair0/1): their summed rate over twice the 1-rank rate is
+#             what this machine allows two processes with no communication at all, the ceiling of
+#             any code's 1 -> 2 rank efficiency here (shared caches, memory bandwidth, host load).
 # Packings are kept in /tmp/dem-peers and /tmp/dem-peers-mix (REGEN=1 rebuilds them).
 # Raw outputs go to DIR (default build-release/bench/<date>); summary.md / summary.csv there.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" CART=1 BASELINES=""
+WORKLOAD=standard REPEATS=3 STEPS=2000 RANKS="1 2" PEERS="liggghts lammps" OUT="" CART=1 BASELINES="" CEIL=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --workload) WORKLOAD="$2"; shift 2 ;;
@@ -27,8 +31,9 @@ while [ $# -gt 0 ]; do
     --peers) PEERS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --no-cartesian) CART=0; shift ;;
+    --no-ceiling) CEIL=0; shift ;;
     --baseline) BASELINES="$BASELINES $2"; shift 2 ;;
-    -h|--help) sed -n 2,16p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,20p "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -82,6 +87,23 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   printf '[bench] %-8s %-12s np%s repeat %s done\n' "$wl" "$code" "$np" "$rep"
 }
 
+run_pair() {  # $1 workload, $2 repeat, $3 run folder: two independent 1-rank copies at once
+  local wl="$1" rep="$2" run="$3" extra="" c pids=""
+  [ "$wl" = mix ] && extra="--rubber-min-diameter 3.0e-3"
+  for c in 0 1; do
+    local f="$OUT/${wl}_ours-pair${c}_np1_r${rep}.out"
+    local cmd="taskset -c $c $BENCH --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra"
+    echo "command = $cmd" > "$f"
+    echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
+    # shellcheck disable=SC2086
+    ( cd "$run" && /usr/bin/time -v $cmd ) >> "$f" 2>&1 &
+    pids="$pids $!"
+  done
+  # shellcheck disable=SC2086
+  wait $pids || echo "[bench] ours-pair failed: see $OUT/${wl}_ours-pair*_np1_r${rep}.out" >&2
+  printf '[bench] %-8s %-12s np1 repeat %s done\n' "$wl" "ours-pair x2" "$rep"
+}
+
 WLS="$WORKLOAD"; [ "$WORKLOAD" = both ] && WLS="standard mix"
 for wl in $WLS; do
   run="/tmp/dem-peers"; mixflag=0
@@ -93,6 +115,7 @@ for wl in $WLS; do
       if [ "$np" = 1 ] && [ "$wl" = standard ]; then for b in $BASELINES; do codes="$codes ours-base-${b%%=*}"; done; fi
       [ "$CART" = 1 ] && [ "$np" -gt 1 ] && codes="ours ours-cartesian $PEERS"
       for code in $codes; do run_one "$wl" "$code" "$np" "$rep" "$run"; done
+      [ "$CEIL" = 1 ] && [ "$np" = 2 ] && run_pair "$wl" "$rep" "$run"
     done
   done
 done

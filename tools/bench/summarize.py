@@ -103,6 +103,21 @@ def main():
             p1, p2 = stat.get((wl, c, 1)), stat.get((wl, c, 2))
             if p1 and p2:
                 lines.append(f"- parallel efficiency 1 -> 2 ranks, {c}: {100 * p2 / (2 * p1):.1f} % (speed-up {p2 / p1:.2f})")
+        # machine ceiling: two independent 1-rank copies at once (bench.sh run_pair), per repeat
+        pair = {}
+        for k, g in groups.items():
+            if k[0] == wl and k[1] in ("ours-pair0", "ours-pair1"):
+                for r in g:
+                    pair.setdefault(r["rep"], []).append(r["ps"])
+        solo = stat.get((wl, "ours", 1))
+        sums = [sum(v) for v in pair.values() if len(v) == 2]
+        if sums and solo:
+            ceil = med(sums) / (2 * solo)
+            lines.append(f"- machine ceiling (two independent 1-rank copies of ours at once, no communication): "
+                         f"{100 * ceil:.1f} % of twice the 1-rank rate (median of {len(sums)} repeats)")
+            o2 = stat.get((wl, "ours", 2))
+            if o2:
+                lines.append(f"- ours at 2 ranks against that ceiling: {100 * o2 / med(sums):.1f} %")
         lines.append("")
         # our stages
         ours_keys = [k for k in keys if k[1].startswith("ours")]

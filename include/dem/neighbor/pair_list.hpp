@@ -31,6 +31,9 @@ struct PairList {
   // results of the last contact-kernel call (valid where active)
   std::vector<Vec3> F;    ///< force on j [N]
   std::vector<double> Fn; ///< elastic normal force [N]
+  /// Kernel scratch, not state: the SIMD kernel's list of the touching pairs of the current call
+  /// (never copied, migrated or read elsewhere).
+  std::vector<std::int32_t> touching;
 
   std::size_t size() const { return i.size(); }
   void clear();
