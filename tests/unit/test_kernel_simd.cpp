@@ -1,4 +1,4 @@
-// Every SIMD level of the pair kernel the CPU has (AVX2, AVX-512VL) gives exactly the scalar
+// Every SIMD level of the pair kernel and the integrator the CPU has (AVX2, AVX-512VL) gives exactly the scalar
 // kernel's bits (forces, torques, histories), on a loaded sand-rubber packing with sliding and
 // rolling contacts, over many steps.
 #include <gtest/gtest.h>
