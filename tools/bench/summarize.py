@@ -102,7 +102,11 @@ def main():
         for c in codes:
             p1, p2 = stat.get((wl, c, 1)), stat.get((wl, c, 2))
             if p1 and p2:
-                lines.append(f"- parallel efficiency 1 -> 2 ranks, {c}: {100 * p2 / (2 * p1):.1f} % (speed-up {p2 / p1:.2f})")
+                # best of the repeats as well: on a shared VM the slow runs are the host's, not the code's
+                b1 = max(r["ps"] for r in groups[(wl, c, 1)])
+                b2 = max(r["ps"] for r in groups[(wl, c, 2)])
+                lines.append(f"- parallel efficiency 1 -> 2 ranks, {c}: {100 * p2 / (2 * p1):.1f} % (speed-up {p2 / p1:.2f}; "
+                             f"best runs: {100 * b2 / (2 * b1):.1f} %)")
         # machine ceiling: two independent 1-rank copies at once (bench.sh run_pair), per repeat
         pair = {}
         for k, g in groups.items():
