@@ -54,6 +54,15 @@ double max_normal_stiffness(double R, Material m, const ContactTable& table, dou
   return k;
 }
 
+double max_damping_ratio(Material m, const ContactTable& table, bool other_present, double rot) {
+  const double st = std::sqrt(rot);
+  auto zeta = [&](const ContactParams& p) { return std::max(p.beta_n, p.beta_s * st); };
+  const Material other = m == Material::Sand ? Material::Rubber : Material::Sand;
+  double z = std::max(zeta(table[pair_type(m, m)]), zeta(table[ContactType::Wall]));
+  if (other_present) z = std::max(z, zeta(table[pair_type(m, other)]));
+  return z;
+}
+
 double kinetic_energy(const ParticleStore& ps) {
   double e = 0.0;
   for (std::size_t a = 0; a < ps.n_owned(); ++a)

@@ -389,7 +389,11 @@ double stable_time_step(const Comm& comm, const ParticleStore& ps, const Contact
     const int m = static_cast<int>(ps.mat[a]), o = 1 - m;
     const double k = max_normal_stiffness(ps.radius0[a], ps.mat[a], table, rmin[o], rmax[o], rmin[m], rmax[m],
                                           rmax[o] > 0);
-    tmin = std::min(tmin, std::sqrt(ps.mass[a] / k));
+    // dashpots shorten the critical step (issue 7: beta = 0.6 left the tangential-rotational mode
+    // over-corrected every step, a chatter that never met the isotropic unbalanced-force criterion)
+    const double R = ps.radius0[a];
+    const double zeta = max_damping_ratio(ps.mat[a], table, rmax[o] > 0, 1.0 + ps.mass[a] * R * R / ps.inertia[a]);
+    tmin = std::min(tmin, std::sqrt(ps.mass[a] / k) * damped_step_factor(zeta));
   }
   tmin = comm.min(tmin);
   if (!(tmin < 1e299)) throw InputError("time step: no particles");

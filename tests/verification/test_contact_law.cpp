@@ -6,6 +6,7 @@
 
 #include "../test_util.hpp"
 #include "dem/integrate/integrator.hpp"
+#include "dem/sim/stages.hpp"
 
 using namespace dem;
 using test::FixedWalls;
@@ -265,4 +266,77 @@ TEST(Walls, ServoLawIsPfcGain) {
   EXPECT_DOUBLE_EQ(servo_speed(100e3, 90e3, 1e-3, 1e6, 1e-7, 0.5, 0.01), 0.01);
   EXPECT_DOUBLE_EQ(servo_speed(100e3, 110e3, 1e-3, 1e6, 1e-7, 0.5, 0.01), -0.01);
   EXPECT_DOUBLE_EQ(servo_speed(100e3, 0.0, 1e-3, 0.0, 1e-7, 0.5, 0.03), 0.03) << "no contacts: advance at the cap";
+}
+
+// ---- viscous dashpots and the time step (issue 7: the viscous effect's runs did not settle)
+namespace {
+ContactTable damped_table(double beta, double mu) {
+  ContactTable t = test::table2();  // Table 2 rolling friction kept
+  for (auto& p : t.type) p.mu = mu;
+  for (ContactType c : {ContactType::SandSand, ContactType::RubberSand, ContactType::RubberRubber}) {
+    t[c].beta_n = beta;
+    t[c].beta_s = beta;
+  }
+  return t;
+}
+}  // namespace
+
+TEST(TimeStep, DashpotsShortenTheStepByTheDampedCriticalFactorOfTheTangentialMode) {
+  const Box box{Vec3::Zero(), Vec3(8e-3, 6e-3, 6e-3)};
+  const auto parts = test::random_packing(box, 60, 0, 0.5e-3, 0.8e-3, 0, 0, 5);
+  auto dt_of = [&](const ContactTable& t) {
+    SimSettings s = test::settings(1.0, 1e-4, 0.7);
+    s.table = t;
+    Simulation probe(Comm::self(), s);
+    probe.initialize(parts, Walls::from_box(box));
+    return stable_time_step(Comm::self(), probe.particles(), t, 0.2);
+  };
+  const double dt0 = dt_of(damped_table(0.0, 0.5));
+  // the tangential mode of two spheres (translation + rotation): effective mass m*/3.5, so a shear
+  // dashpot c = 2 beta sqrt(m* ks) is zeta = beta sqrt(3.5) of its critical damping
+  for (double beta : {0.1, 0.3, 0.6}) {
+    const double zeta = beta * std::sqrt(3.5);
+    EXPECT_NEAR(dt_of(damped_table(beta, 0.5)) / dt0, std::sqrt(1 + zeta * zeta) - zeta, 1e-12) << "beta " << beta;
+  }
+  // normal dashpot only: zeta = beta_n
+  ContactTable tn = damped_table(0.0, 0.5);
+  tn[ContactType::SandSand].beta_n = 0.6;
+  EXPECT_NEAR(dt_of(tn) / dt0, std::sqrt(1 + 0.36) - 0.6, 1e-12);
+  EXPECT_EQ(damped_step_factor(0.0), 1.0);  // undamped runs keep the SPEC §3 step bit for bit
+}
+
+TEST(Integrator, DampedFrictionalPackingSettlesUnderTheIsotropicServo) {
+  // The isotropic stage of the viscous effect's runs (issue 7): a frictional packing (mu = 1: the
+  // contacts stick and the shear dashpots act) with beta_n = beta_s = 0.6 and local damping 0.7,
+  // servoed to 200 kPa on all walls, dt from the SPEC §3 rule with the usual safety 0.2. It must
+  // meet the stage's criteria (stresses within 2 %, unbalanced-force ratio < 5e-3) like the
+  // undamped packing. With a rule blind to the dashpots the tangential-rotational mode (zeta =
+  // 1.12) was over-corrected every step: the ratio stayed near 1 and the stage never ended.
+  const Box box{Vec3::Zero(), Vec3(6e-3, 6e-3, 6e-3)};
+  auto parts = test::random_packing(box, 150, 0, 0.3e-3, 0.6e-3, 0, 0, 42);
+  for (auto& p : parts) p.radius0 *= 1.15;
+  auto steps_to_settle = [&](double beta, double& ratio) {
+    const ContactTable t = damped_table(beta, 1.0);
+    SimSettings s = test::settings(1.0, 1e-4, 0.7);
+    s.table = t;
+    s.wall_params = test::wall_params(t);
+    Simulation probe(Comm::self(), s);
+    probe.initialize(parts, Walls::from_box(box));
+    s.dt = stable_time_step(Comm::self(), probe.particles(), t, 0.2);
+    Simulation sim(Comm::self(), s);
+    sim.initialize(parts, Walls::from_box(box));
+    Cadence cad;
+    cad.output_every = 1000000000L;
+    IsotropicStage stage(0, sim.walls(), 200e3, 0.02, 5e-3, 1000000000L, 0.5, 0.1, 250.0, cad);
+    const long max_steps = 60000;
+    const bool done = sim.run(stage, max_steps);
+    ratio = stage.last_unbalanced();
+    std::printf("beta %.1f: dt %.3e s, %s after %ld steps, unbalanced ratio %.3e\n", beta, s.dt,
+                done ? "settled" : "NOT settled", sim.step_count(), ratio);
+    return done ? sim.step_count() : -1;
+  };
+  double r0 = 0, r6 = 0;
+  const long n0 = steps_to_settle(0.0, r0), n6 = steps_to_settle(0.6, r6);
+  EXPECT_GT(n0, 0) << "undamped packing, ratio " << r0;
+  EXPECT_GT(n6, 0) << "damped packing, ratio " << r6;
 }

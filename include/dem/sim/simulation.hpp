@@ -190,7 +190,9 @@ class Simulation {
   std::vector<WallHistoryEntry> pending_walls_;
 };
 
-/// Time step rule of SPEC §3 over the given particles: dt = s min_i sqrt(m_i / k_i) (collective).
+/// Time step rule of SPEC §3 over the given particles: dt = s min_i sqrt(m_i / k_i) f(zeta_i)
+/// (collective), f = damped_step_factor of the largest contact damping ratio the particle can see
+/// (max_damping_ratio; f = 1 without dashpots, so undamped runs keep the SPEC §3 step bit for bit).
 double stable_time_step(const Comm& comm, const ParticleStore& ps, const ContactTable& table, double safety);
 
 }  // namespace dem
