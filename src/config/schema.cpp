@@ -152,7 +152,10 @@ std::vector<ConfigKey> build_schema() {
   // ---- integration (SPEC §2 damping, §3)
   s.push_back(real("integration.local_damping", 0.7, 0, 1,
                    "PFC local damping alpha per particle and DOF: F -= alpha |F| sign(v) (SPEC §2 Decision; Table 2's 0.7)", false, true));
-  s.push_back(real("integration.dt_safety", 0.2, 0, 1, "time step factor s in dt = s min sqrt(m/k) (SPEC §3 Decision)", true));
+  s.push_back(real("integration.dt_safety", 0.2, 0, 1,
+                   "time step factor s in dt = s min sqrt(m/k) f (SPEC §3 Decision); with viscous dashpots f = "
+                   "sqrt(1 + zeta^2) - zeta, zeta = max(beta_n, 1.87 beta_s) the damping ratio of the most damped "
+                   "contact mode (1 without)", true));
   s.push_back(real("integration.dt_fixed", 0.0, 0, 1, "fixed time step [s]; 0 = use the SPEC §3 rule"));
 
   // ---- neighbour search
