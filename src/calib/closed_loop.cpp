@@ -1301,10 +1301,15 @@ int Synth::run() {
     std::mt19937_64 g(static_cast<std::uint64_t>(c.syn_seed));
     std::normal_distribution<double> nd(0.0, 1.0);
     std::ofstream man(o_.out + "/tests.csv");
-    man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type\n";
+    // the rubber content goes into the manifest when there is rubber (without it the loop read a
+    // sand-rubber synthesis back as RC 0 %); a sand set keeps the five columns it always had
+    const bool rubber = base_.get_real("sample.rubber_content_pct") > 0;
+    man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type" << (rubber ? ",rubber_content_pct" : "") << "\n";
     for (std::size_t i = 0; i < res.size(); ++i) {
       const std::string file = labs[i].id + ".csv";
-      man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ",TC\n";
+      man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ",TC";
+      if (rubber) man << "," << std::setprecision(17) << labs[i].rubber_pct << std::setprecision(6);
+      man << "\n";
       std::ofstream f(o_.out + "/" + file);
       f << std::setprecision(8) << "eps1_pct,epsv_pct,q_kPa\n";
       for (std::size_t k = 0; k < res[i].x.size(); ++k) {

@@ -15,6 +15,7 @@
       --effect platen [--value 0.5] --work DIR [--np 2]
 """
 import argparse
+import csv
 import json
 import os
 import re
@@ -22,6 +23,7 @@ import shutil
 import subprocess
 import sys
 import time
+import tomllib
 
 
 def run(cmd, env):
@@ -92,6 +94,14 @@ def main():
         for n in names:
             if n in body or n in f.lower():
                 sys.exit(f"FAIL: dataset file {f} mentions '{n}'")
+    # the dataset must carry the sample's rubber content (a sand-rubber synthesis read back as RC 0 %
+    # would be calibrated on another material)
+    rc = float(tomllib.loads(text).get("solver", {}).get("sample", {}).get("rubber_content_pct", 0.0))
+    rows = list(csv.DictReader(open(os.path.join(data, "tests.csv"))))
+    for r in rows:
+        got = float(r.get("rubber_content_pct") or 0.0)
+        if abs(got - rc) > 1e-9 * max(1.0, rc):
+            sys.exit(f"FAIL: test {r['test_id']} has rubber content {got} % in the manifest, the config {rc} %")
     tj = json.load(open(truth))
     print("truth:", json.dumps(tj.get("effect_values")), json.dumps(tj.get("truth_parameters")))
 
