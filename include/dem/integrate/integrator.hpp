@@ -26,14 +26,15 @@ double max_normal_stiffness(double R, Material m, const ContactTable& table, dou
 /// material, the other one when present, a wall). The dashpots are c = 2 beta sqrt(m* k) with the
 /// translational reduced mass m* (contact_law.hpp): the normal mode of a contact then has zeta =
 /// beta_n, but the tangential mode also turns the spheres, its effective mass is m_t with
-/// 1/m_t = 1/m1 + 1/m2 + R1^2/I1 + R2^2/I2 = (1 + m R^2/I)/m* (spheres: 3.5/m*), so
-/// zeta_t = beta_s sqrt(1 + m R^2/I) (spheres: 1.87 beta_s). rot = 1 + m R^2 / I of the particle.
+/// 1/m_t = 1/m1 + 1/m2 + R1^2/I1 + R2^2/I2 = (1 + m R^2/I)/m* when both have the same m R^2/I
+/// (solid spheres: 3.5/m*), so zeta_t = beta_s sqrt(1 + m R^2/I) (spheres: 1.87 beta_s).
+/// rot = 1 + m R^2 / I of the particle (its own value stands for the partner's).
 double max_damping_ratio(Material m, const ContactTable& table, bool other_present, double rot);
 
 /// Factor by which viscous damping zeta shortens the critical time step of the central-difference
 /// scheme with the dashpot on the lagged velocity v(t - dt/2): the oscillator x'' + 2 zeta w x' + w^2 x = 0
-/// is stable for w dt <= 2 (sqrt(1 + zeta^2) - zeta) (Belytschko), i.e. this factor times the undamped
-/// limit 2. Exactly 1 for zeta = 0.
+/// is stable for w dt <= 2 (sqrt(1 + zeta^2) - zeta) (eigenvalues of the step: w^2 dt^2 + 4 zeta w dt
+/// <= 4), i.e. this factor times the undamped limit 2. Exactly 1 for zeta = 0.
 inline double damped_step_factor(double zeta) { return std::sqrt(1.0 + zeta * zeta) - zeta; }
 
 /// Kinetic energy (translational + rotational) of the owned particles [J].
