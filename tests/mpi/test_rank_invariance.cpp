@@ -213,6 +213,34 @@ TEST(RankInvariance, BitIdenticalAtAnyRankCountWithMigrationAndRepartition) {
   }
 }
 
+TEST(RankInvariance, BitIdenticalWithViscousDashpots) {
+  // The viscous effect (issue 7): dashpots on every particle-particle type (the optional law, its
+  // velocity terms read ghost velocities) and the damped time step (a global min over the ranks).
+  const Comm world = Comm::world();
+  Scenario sc = make_scenario(0.8, 11);
+  for (ContactType c : {ContactType::SandSand, ContactType::RubberSand, ContactType::RubberRubber}) {
+    sc.s.table[c].beta_n = 0.6;
+    sc.s.table[c].beta_s = 0.6;
+  }
+  const double dt_undamped = sc.s.dt;
+  Simulation probe(world, sc.s);
+  probe.initialize(sc.parts, Walls::from_box(sc.box));
+  sc.s.dt = stable_time_step(world, probe.particles(), sc.s.table, 0.2);  // on all ranks: the same value
+  Simulation probe1(Comm::self(), sc.s);
+  probe1.initialize(sc.parts, Walls::from_box(sc.box));
+  EXPECT_EQ(sc.s.dt, stable_time_step(Comm::self(), probe1.particles(), sc.s.table, 0.2));
+  EXPECT_LT(sc.s.dt, 0.5 * dt_undamped);  // zeta_t = 1.87 x 0.6: factor 0.38
+  const long steps = 2000;
+  const State par = run_scenario(world, sc, "metis", steps, 1.01);
+  const Comm solo = world.split(world.rank() == 0 ? 0 : 1, world.rank());
+  State ref;
+  if (world.rank() == 0) ref = run_scenario(solo, sc, "cartesian", steps, 1.10);
+  if (world.rank() == 0) {
+    EXPECT_GT(par.h.size(), 500u) << "the packing must be loaded (many contacts)";
+    EXPECT_TRUE(par == ref) << "np=" << world.size() << " (metis) with dashpots differs from np=1";
+  }
+}
+
 TEST(RankInvariance, ContactCrossingRankBoundaryKeepsItsHistory) {
   // Two spheres pressed between the z walls slide past each other along x, across the middle of
   // the box (the rank boundary at np = 2); Fs and Mr of their contact are compared each step
