@@ -144,7 +144,7 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.candidates = as_strs(v, "diagnosis.candidates"); }},
       {"diagnosis.noise_seeds", "[2, 3]", "extra sample seeds at the calibrated point: the seed scatter is the noise",
        [](CalibConfig& c, const toml::value& v) { c.noise_seeds = as_ints(v, "diagnosis.noise_seeds"); if (c.noise_seeds.empty()) throw InputError("calibration config: 'diagnosis.noise_seeds' needs at least one seed"); }},
-      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a short joint recalibration with the solver",
+      {"diagnosis.confirm_top", "2", "best-screened candidates confirmed by a short joint recalibration with the solver (switches such as hertz are always confirmed)",
        [](CalibConfig& c, const toml::value& v) { c.confirm_top = static_cast<int>(as_int(v, "diagnosis.confirm_top")); range(c.confirm_top, 1, 20, "diagnosis.confirm_top"); }},
       {"diagnosis.confirm_maxeval", "12", "BOBYQA evaluations of each confirming recalibration (base parameters + the "
                                           "effect's, from the best point of its Gauss-Newton line); the null refit gets the same",

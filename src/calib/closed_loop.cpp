@@ -765,9 +765,16 @@ int Loop::run() {
   };
   std::vector<Model> line_models;
   std::vector<std::size_t> conf_idx;
-  for (std::size_t r = 0; r < order.size() && static_cast<int>(conf_idx.size()) < c.confirm_top; ++r) {
+  int n_confirmed = 0;  // continuous candidates confirmed (at most diagnosis.confirm_top)
+  for (std::size_t r = 0; r < order.size(); ++r) {
     const Cand& cd = cands[order[r]];
-    if (!(cd.s.gain > 0)) continue;
+    // A switch (hertz) is screened as a finite jump from the base point, where the base refit may
+    // already have absorbed it (Hertz into a 3-4x stiffer E*ss: the larger study of
+    // docs/calibration.md screened it at -30 % and -451 % on data that carry it), so its screen
+    // says little: every switch is confirmed, with its joint refit of the base parameters.
+    const bool is_switch = cd.e->params[0].discrete;
+    if (!is_switch && (n_confirmed >= c.confirm_top || !(cd.s.gain > 0))) continue;
+    if (!is_switch) ++n_confirmed;
     for (double a : kSteps) {
       std::vector<double> u = ub;
       for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + a * cd.s.delta_b[j], 0.0, 1.0);
@@ -1154,7 +1161,7 @@ int Loop::run() {
        << " (for the mean of " << c.seeds.size() << " seed(s)); " << noise.n << " residual points, n_eff = " << fixed(noise.n_eff, 1)
        << ". Base J = " << fixed(E0.J, 4) << ", whitened SSR = " << num(ssr0, 5) << ". Criterion " << c.criterion
        << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter).\n\n";
-    md << "Confirmation: each of the best " << c.confirm_top << " screened candidates is run along its Gauss-Newton line "
+    md << "Confirmation: each of the best " << c.confirm_top << " screened candidates (and every switch, e.g. hertz, whatever its screen) is run along its Gauss-Newton line "
           "(0.5, 1, 2 x the step) and refitted jointly with the base parameters from the best point of the line ("
        << c.confirm_maxeval << " BOBYQA evaluations). "
        << (conf_idx.empty() ? std::string("No candidate screened with a positive gain, so none was confirmed and no null refit was run.")
