@@ -64,4 +64,11 @@ std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, st
   return parts;
 }
 
+double rule_time_step(const Comm& comm, const SimSettings& s, const std::vector<Simulation::InitialParticle>& parts,
+                      const Box& box, double safety) {
+  Simulation probe(comm, s);
+  probe.initialize(parts, Walls::from_box(box));
+  return stable_time_step(comm, probe.particles(), s.table, safety);
+}
+
 }  // namespace dem::test

@@ -45,4 +45,9 @@ std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sa
 std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, std::int64_t id_mul = 1,
                                                            std::int64_t id_add = 0);
 
+/// The SPEC §3 time step of `parts` between the walls of `box` under s.table with the given
+/// safety factor (a probe simulation on `comm` measures the particles; collective on comm).
+double rule_time_step(const Comm& comm, const SimSettings& s, const std::vector<Simulation::InitialParticle>& parts,
+                      const Box& box, double safety);
+
 }  // namespace dem::test

@@ -16,23 +16,24 @@ inline double damp(double f, double v, double alpha) {
   const double s = static_cast<double>(static_cast<int>(v > 0.0) - static_cast<int>(v < 0.0));
   return f - alpha * std::fabs(f) * s;
 }
-}  // namespace
 
-namespace {
+/// f - alpha |f| sign(v) on four lanes, sign(v) = (v > 0) - (v < 0) as in damp().
+__attribute__((target("avx2"), always_inline)) inline __m256d damp4(__m256d f, __m256d v, __m256d al) {
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  const __m256d abs_f = _mm256_andnot_pd(_mm256_set1_pd(-0.0), f);
+  const __m256d s = _mm256_sub_pd(_mm256_and_pd(_mm256_cmp_pd(v, zero, _CMP_GT_OQ), one),
+                                  _mm256_and_pd(_mm256_cmp_pd(v, zero, _CMP_LT_OQ), one));
+  return _mm256_sub_pd(f, _mm256_mul_pd(_mm256_mul_pd(al, abs_f), s));
+}
+
 // The integrator four particles at a time (AVX2). The Vec3 rows of four consecutive particles are
 // 12 consecutive doubles, three lane vectors; per component the operations are the scalar loop's,
 // in its order (damp, then v += F (dt/m), w += T (dt/I), x += v dt), and dt/m, dt/I are the same
 // IEEE divisions, four at a time, spread onto the components by lane permutes: the results are the
 // scalar loop's bit for bit (tests/unit/test_kernel_simd.cpp compares them over many steps).
 // Returns the number of particles done (a multiple of 4).
-/// f - alpha |f| sign(v) on four lanes, sign(v) = (v > 0) - (v < 0) as in damp().
-__attribute__((target("avx2"), always_inline)) inline __m256d damp4(__m256d f, __m256d v, __m256d al, __m256d zero,
-                                                                    __m256d one, __m256d abs_mask) {
-  const __m256d s = _mm256_sub_pd(_mm256_and_pd(_mm256_cmp_pd(v, zero, _CMP_GT_OQ), one),
-                                  _mm256_and_pd(_mm256_cmp_pd(v, zero, _CMP_LT_OQ), one));
-  return _mm256_sub_pd(f, _mm256_mul_pd(_mm256_mul_pd(al, _mm256_and_pd(f, abs_mask)), s));
-}
 __attribute__((target("avx2"))) std::size_t integrate_avx2(ParticleStore& ps, double alpha, double dt) {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
   const std::size_t n4 = ps.n_owned() & ~static_cast<std::size_t>(3);
   const double* __restrict F = ps.f.data()->data();
   const double* __restrict T = ps.t.data()->data();
@@ -41,26 +42,23 @@ __attribute__((target("avx2"))) std::size_t integrate_avx2(ParticleStore& ps, do
   double* __restrict X = ps.x.data()->data();
   const double* __restrict M = ps.mass.data();
   const double* __restrict I = ps.inertia.data();
-  const __m256d dt_v = _mm256_set1_pd(dt), al = _mm256_set1_pd(alpha), zero = _mm256_setzero_pd();
-  const __m256d one = _mm256_set1_pd(1.0), abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffLL));
+  const __m256d dt_v = _mm256_set1_pd(dt), al = _mm256_set1_pd(alpha);
   const bool damped = alpha != 0.0;
   for (std::size_t a = 0; a < n4; a += 4) {
     const __m256d km = _mm256_div_pd(dt_v, _mm256_loadu_pd(M + a));
     const __m256d ki = _mm256_div_pd(dt_v, _mm256_loadu_pd(I + a));
     // lane factors of the 12 components: (k0 k0 k0 k1) (k1 k1 k2 k2) (k2 k3 k3 k3)
-    const __m256d km0 = _mm256_permute4x64_pd(km, 0x40), km1 = _mm256_permute4x64_pd(km, 0xA5),
-                  km2 = _mm256_permute4x64_pd(km, 0xFE);
-    const __m256d ki0 = _mm256_permute4x64_pd(ki, 0x40), ki1 = _mm256_permute4x64_pd(ki, 0xA5),
-                  ki2 = _mm256_permute4x64_pd(ki, 0xFE);
-    const std::size_t o = 3 * a;
-    const __m256d kmc[3] = {km0, km1, km2}, kic[3] = {ki0, ki1, ki2};
+    const __m256d kmc[3] = {_mm256_permute4x64_pd(km, 0x40), _mm256_permute4x64_pd(km, 0xA5),
+                            _mm256_permute4x64_pd(km, 0xFE)};
+    const __m256d kic[3] = {_mm256_permute4x64_pd(ki, 0x40), _mm256_permute4x64_pd(ki, 0xA5),
+                            _mm256_permute4x64_pd(ki, 0xFE)};
     for (int c = 0; c < 3; ++c) {
-      const std::size_t e = o + 4 * static_cast<std::size_t>(c);
+      const std::size_t e = 3 * a + 4 * static_cast<std::size_t>(c);
       __m256d f = _mm256_loadu_pd(F + e), t = _mm256_loadu_pd(T + e);
       __m256d v = _mm256_loadu_pd(V + e), w = _mm256_loadu_pd(W + e);
       if (damped) {
-        f = damp4(f, v, al, zero, one, abs_mask);
-        t = damp4(t, w, al, zero, one, abs_mask);
+        f = damp4(f, v, al);
+        t = damp4(t, w, al);
       }
       v = _mm256_add_pd(v, _mm256_mul_pd(f, kmc[c]));
       w = _mm256_add_pd(w, _mm256_mul_pd(t, kic[c]));
@@ -75,7 +73,6 @@ __attribute__((target("avx2"))) std::size_t integrate_avx2(ParticleStore& ps, do
 
 void damp_and_integrate(ParticleStore& ps, double alpha, double dt) {
   const std::size_t n = ps.n_owned();
-  static_assert(sizeof(Vec3) == 3 * sizeof(double));
   const std::size_t first = simd_level() == SimdLevel::Scalar ? 0 : integrate_avx2(ps, alpha, dt);
   for (std::size_t a = first; a < n; ++a) {
     Vec3 F = ps.f[a], T = ps.t[a];

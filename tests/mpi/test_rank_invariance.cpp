@@ -125,9 +125,7 @@ Scenario make_scenario(double scale, std::uint64_t seed) {
   sc.box = spec.box;
   sc.parts = test::initial_particles(smp, 3, 11);  // non-contiguous ids
   sc.s = test::settings(1.0, 1e-4, 0.7);
-  Simulation probe(Comm::self(), sc.s);
-  probe.initialize(sc.parts, Walls::from_box(sc.box));
-  sc.s.dt = stable_time_step(Comm::self(), probe.particles(), sc.s.table, 0.2);
+  sc.s.dt = test::rule_time_step(Comm::self(), sc.s, sc.parts, sc.box, 0.2);
   return sc;
 }
 
@@ -223,12 +221,8 @@ TEST(RankInvariance, BitIdenticalWithViscousDashpots) {
     sc.s.table[c].beta_s = 0.6;
   }
   const double dt_undamped = sc.s.dt;
-  Simulation probe(world, sc.s);
-  probe.initialize(sc.parts, Walls::from_box(sc.box));
-  sc.s.dt = stable_time_step(world, probe.particles(), sc.s.table, 0.2);  // on all ranks: the same value
-  Simulation probe1(Comm::self(), sc.s);
-  probe1.initialize(sc.parts, Walls::from_box(sc.box));
-  EXPECT_EQ(sc.s.dt, stable_time_step(Comm::self(), probe1.particles(), sc.s.table, 0.2));
+  sc.s.dt = test::rule_time_step(world, sc.s, sc.parts, sc.box, 0.2);  // on all ranks: the same value
+  EXPECT_EQ(sc.s.dt, test::rule_time_step(Comm::self(), sc.s, sc.parts, sc.box, 0.2));
   EXPECT_LT(sc.s.dt, 0.5 * dt_undamped);  // zeta_t = 1.87 x 0.6: factor 0.38
   const long steps = 2000;
   const State par = run_scenario(world, sc, "metis", steps, 1.01);

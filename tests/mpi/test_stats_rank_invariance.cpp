@@ -102,9 +102,7 @@ Scenario make_scenario(double scale, std::uint64_t seed) {
   sc.box = spec.box;
   sc.parts = test::initial_particles(smp, 5, 3);  // non-contiguous ids
   sc.s = test::settings(1.0, 1e-4, 0.7);
-  Simulation probe(Comm::self(), sc.s);
-  probe.initialize(sc.parts, Walls::from_box(sc.box));
-  sc.s.dt = stable_time_step(Comm::self(), probe.particles(), sc.s.table, 0.2);
+  sc.s.dt = test::rule_time_step(Comm::self(), sc.s, sc.parts, sc.box, 0.2);
   return sc;
 }
 

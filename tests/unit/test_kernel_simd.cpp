@@ -25,9 +25,7 @@ TEST(KernelSimd, SameBitsAsScalar) {
   auto run = [&](SimdLevel level) {
     set_simd_level(level);
     SimSettings s = test::settings(1.0, 1e-4, 0.7);
-    Simulation probe(Comm::self(), s);
-    probe.initialize(parts, Walls::from_box(spec.box));
-    s.dt = stable_time_step(Comm::self(), probe.particles(), s.table, 0.2);
+    s.dt = test::rule_time_step(Comm::self(), s, parts, spec.box, 0.2);
     Simulation sim(Comm::self(), s);
     sim.initialize(parts, Walls::from_box(spec.box));
     test::FixedWalls c;

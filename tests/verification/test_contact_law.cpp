@@ -204,9 +204,7 @@ TEST(Integrator, EnergyConservedWithoutDampingAndRemovedWithIt) {
     SimSettings s = test::settings(1.0, 1e-4, damping);
     s.table = t;
     s.wall_params = test::wall_params(t);
-    Simulation probe(Comm::self(), s);
-    probe.initialize(parts, Walls::from_box(box));
-    s.dt = stable_time_step(Comm::self(), probe.particles(), t, 0.1);
+    s.dt = test::rule_time_step(Comm::self(), s, parts, box, 0.1);
     Simulation sim(Comm::self(), s);
     sim.initialize(parts, Walls::from_box(box));
     FixedWalls c;
@@ -287,9 +285,7 @@ TEST(TimeStep, DashpotsShortenTheStepByTheDampedCriticalFactorOfTheTangentialMod
   auto dt_of = [&](const ContactTable& t) {
     SimSettings s = test::settings(1.0, 1e-4, 0.7);
     s.table = t;
-    Simulation probe(Comm::self(), s);
-    probe.initialize(parts, Walls::from_box(box));
-    return stable_time_step(Comm::self(), probe.particles(), t, 0.2);
+    return test::rule_time_step(Comm::self(), s, parts, box, 0.2);
   };
   const double dt0 = dt_of(damped_table(0.0, 0.5));
   // the tangential mode of two spheres (translation + rotation): effective mass m*/3.5, so a shear
@@ -320,9 +316,7 @@ TEST(Integrator, DampedFrictionalPackingSettlesUnderTheIsotropicServo) {
     SimSettings s = test::settings(1.0, 1e-4, 0.7);
     s.table = t;
     s.wall_params = test::wall_params(t);
-    Simulation probe(Comm::self(), s);
-    probe.initialize(parts, Walls::from_box(box));
-    s.dt = stable_time_step(Comm::self(), probe.particles(), t, 0.2);
+    s.dt = test::rule_time_step(Comm::self(), s, parts, box, 0.2);
     Simulation sim(Comm::self(), s);
     sim.initialize(parts, Walls::from_box(box));
     Cadence cad;

@@ -64,6 +64,12 @@ prepare() {  # $1 = run folder, $2 = MIX flag
   fi
 }
 
+ours_args() {  # $1 workload, $2 run folder: dem_bench's arguments for the workload
+  local extra=""
+  [ "$1" = mix ] && extra=" --rubber-min-diameter 3.0e-3"
+  echo "--packing $2/packing.data --walls $2/walls.txt --steps $STEPS --settle 2000$extra"
+}
+
 run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   local wl="$1" code="$2" np="$3" rep="$4" run="$5" f cmd launch=""
   f="$OUT/${wl}_${code}_np${np}_r${rep}.out"
@@ -74,9 +80,8 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
       if [[ "$code" == ours-base-* ]]; then
         for b in $BASELINES; do [ "ours-base-${b%%=*}" = "$code" ] && bin="${b#*=}"; done
       fi
-      [ "$wl" = mix ] && extra="--rubber-min-diameter 3.0e-3"
-      [ "$code" = ours-cartesian ] && extra="$extra --decomposition cartesian"
-      cmd="$launch $bin --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra" ;;
+      [ "$code" = ours-cartesian ] && extra=" --decomposition cartesian"
+      cmd="$launch $bin $(ours_args "$wl" "$run")$extra" ;;
     liggghts) cmd="$launch liggghts -in $PEERDIR/liggghts/bench.lgt -var run $run -var dir $PEERDIR/liggghts -var nsteps $STEPS -log none" ;;
     lammps) cmd="$launch lmp -in $PEERDIR/lammps/bench.lmp -var run $run -var dir $PEERDIR/lammps -var nsteps $STEPS -log none" ;;
   esac
@@ -88,11 +93,10 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
 }
 
 run_pair() {  # $1 workload, $2 repeat, $3 run folder: two independent 1-rank copies at once
-  local wl="$1" rep="$2" run="$3" extra="" c pids=""
-  [ "$wl" = mix ] && extra="--rubber-min-diameter 3.0e-3"
+  local wl="$1" rep="$2" run="$3" c pids=""
   for c in 0 1; do
     local f="$OUT/${wl}_ours-pair${c}_np1_r${rep}.out"
-    local cmd="taskset -c $c $BENCH --packing $run/packing.data --walls $run/walls.txt --steps $STEPS --settle 2000 $extra"
+    local cmd="taskset -c $c $BENCH $(ours_args "$wl" "$run")"
     echo "command = $cmd" > "$f"
     echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
     # shellcheck disable=SC2086
