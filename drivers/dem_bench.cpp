@@ -6,8 +6,9 @@
 //
 // The workload of ../shared/peers: the x walls move inward at --platen-speed each, the lateral
 // walls stand still; Table 2 contact parameters (config defaults, --set to change) and PFC local
-// damping. Prints particle-steps/s, time per stage, imbalance, ghosts, communication volume and
-// memory, one "key = value" per line (tools/bench/ parses them).
+// damping. Prints particle-steps/s, time per stage (slowest rank, and every rank's), imbalance,
+// ghosts, communication volume, memory and the preemptions of each rank in the timed loop, one
+// "key = value" per line (tools/bench/ parses them).
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -39,11 +40,12 @@ class Platens : public dem::Controller {
   double v_;
 };
 
-long rss_hwm_kib() {
+/// A field of /proc/self/status ("VmHWM:" in KiB, "nonvoluntary_ctxt_switches:"), -1 if absent.
+long proc_status(const char* field) {
   std::ifstream in("/proc/self/status");
   std::string k;
   while (in >> k) {
-    if (k == "VmHWM:") {
+    if (k == field) {
       long v;
       in >> v;
       return v;
@@ -51,6 +53,10 @@ long rss_hwm_kib() {
   }
   return -1;
 }
+long rss_hwm_kib() { return proc_status("VmHWM:"); }
+/// Times this process was preempted (another task took its core): with one rank per core, each
+/// one makes the other ranks wait at the next synchronisation.
+long preemptions() { return proc_status("nonvoluntary_ctxt_switches:"); }
 
 }  // namespace
 
@@ -114,10 +120,12 @@ int main(int argc, char** argv) {
     sim.timers().reset();
     const long rebuilds0 = sim.rebuilds();
     world.barrier();
+    const long preempt0 = preemptions();
     const auto t0 = std::chrono::steady_clock::now();
     for (long k = 0; k < steps; ++k) sim.step(ctrl);
     world.barrier();
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const long preempt = preemptions() - preempt0;
     // per-rank figures
     const auto& ps = sim.particles();
     const long n_own = static_cast<long>(ps.n_owned()), n_ghost = static_cast<long>(ps.n_ghost());
@@ -132,6 +140,12 @@ int main(int argc, char** argv) {
     for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
       stage[k] = sim.timers().get(static_cast<dem::Stage>(k));
     const auto stage_max = world.max(stage);
+    // every rank's time of every stage, and its preemptions: rank r in slot r (max over -1 elsewhere)
+    const int nst = static_cast<int>(dem::Stage::kCount), nr = world.size();
+    std::vector<double> by_rank(static_cast<std::size_t>((nst + 1) * nr), -1.0);
+    for (int k = 0; k < nst; ++k) by_rank[static_cast<std::size_t>(k * nr + world.rank())] = stage[k];
+    by_rank[static_cast<std::size_t>(nst * nr + world.rank())] = static_cast<double>(preempt);
+    by_rank = world.max(by_rank);
     const long fwd_bytes = world.sum(sim.domain().stats().forward_bytes);
     const long msgs = world.sum(sim.domain().stats().messages);
     const long ghosts = world.sum(n_ghost);
@@ -151,6 +165,12 @@ int main(int argc, char** argv) {
                   2 * msgs);
       for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
         std::printf("time_%s = %.4f\n", std::string(dem::kStageNames[k]).c_str(), stage_max[k]);
+      for (int k = 0; k <= nst; ++k) {
+        const std::string key = k < nst ? "rank_time_" + std::string(dem::kStageNames[k]) : "rank_preemptions";
+        std::printf("%s =", key.c_str());
+        for (int r = 0; r < nr; ++r) std::printf(" %.4f", by_rank[static_cast<std::size_t>(k * nr + r)]);
+        std::printf("\n");
+      }
       std::printf("rss_max_rank_kib = %ld\nrss_sum_kib = %ld\nbytes_per_particle = %.1f\n", hwm_max, hwm_sum,
                   hwm_sum * 1024.0 / static_cast<double>(N));
       std::printf("wall_stress_x_kPa = %.4f\n", dem::axis_stress(sim.walls(), sim.last_sync().walls, 0) / 1e3);

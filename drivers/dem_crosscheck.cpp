@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
     for (auto& t : s.table.type) t = pp;
     s.table[dem::ContactType::Wall] = pw;
     s.wall_params.fill(pw);
+    s.store_pair_results = true;  // the coverage scan below reads the pair forces after every step
     dem::Simulation sim(world, s);
     sim.initialize(pk.particles, walls);
     FixedWalls ctrl;

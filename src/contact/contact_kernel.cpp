@@ -13,7 +13,8 @@ namespace dem {
 
 namespace detail {
 SimdLevel cpu_simd_level();
-std::size_t pair_loop_simd(SimdLevel level, ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
+std::size_t pair_loop_simd(SimdLevel level, ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs,
+                           bool store);
 }  // namespace detail
 
 namespace {
@@ -28,7 +29,7 @@ bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohes
 }
 
 template <bool Options>
-void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs, std::size_t first) {
+void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs, std::size_t first, bool store) {
   const std::size_t np = pairs.size();
   const Vec3* __restrict x = ps.x.data();
   const Vec3* __restrict v = ps.v.data();
@@ -101,8 +102,10 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
     kin.w_rel = Vec3(wb.x() - wa.x(), wb.y() - wa.y(), wb.z() - wa.z());
     const ContactOutput out = contact_law<Options>(p, geo, kin, dt, hist[k]);
     active[k] = 1;
-    pF[k] = out.F;
-    pFn[k] = out.Fn;
+    if (store) {
+      pF[k] = out.F;
+      pFn[k] = out.Fn;
+    }
     // accumulate in list order = partner-id order for both particles
     const double Fx = out.F.x(), Fy = out.F.y(), Fz = out.F.z();
     const double Mx = out.Mr.x(), My = out.Mr.y(), Mz = out.Mr.z();
@@ -115,7 +118,8 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
 
 }  // namespace
 
-void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs,
+                           bool store_results) {
   for (std::size_t a = 0; a < ps.size(); ++a) {
     ps.f[a].setZero();
     ps.t[a].setZero();
@@ -125,13 +129,15 @@ void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double 
     throw std::logic_error("compute_pair_contacts: pair types missing (build the list with sort_pairs_by_id)");
   bool options = false;
   for (const auto& p : table.type) options |= uses_options(p);
+  pairs.results_current = false;  // until the loop has written them (a throw leaves them stale)
   if (options) {
-    pair_loop<true>(ps, table, dt, pairs, 0);
+    pair_loop<true>(ps, table, dt, pairs, 0, store_results);
   } else {
     // every SIMD level gives the same bits as the scalar loop (tests/unit/test_kernel_simd.cpp)
-    const std::size_t done = detail::pair_loop_simd(simd_level(), ps, table, dt, pairs);
-    pair_loop<false>(ps, table, dt, pairs, done);
+    const std::size_t done = detail::pair_loop_simd(simd_level(), ps, table, dt, pairs, store_results);
+    pair_loop<false>(ps, table, dt, pairs, done, store_results);
   }
+  pairs.results_current = store_results;
 }
 
 const char* simd_level_name(SimdLevel l) {

@@ -41,10 +41,11 @@ SimdLevel cpu_simd_level() {
   return SimdLevel::Scalar;
 }
 
-std::size_t pair_loop_simd(SimdLevel level, ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+std::size_t pair_loop_simd(SimdLevel level, ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs,
+                           bool store) {
   switch (level) {
-    case SimdLevel::Avx512vl: return avx512vl::pair_loop(ps, table, dt, pairs);
-    case SimdLevel::Avx2: return avx2::pair_loop(ps, table, dt, pairs);
+    case SimdLevel::Avx512vl: return avx512vl::pair_loop(ps, table, dt, pairs, store);
+    case SimdLevel::Avx2: return avx2::pair_loop(ps, table, dt, pairs, store);
     case SimdLevel::Scalar: break;
   }
   return 0;

@@ -97,7 +97,8 @@ DEM_SIMD_TARGET inline void cap(__m256d& ax, __m256d& ay, __m256d& az, __m256d l
 /// Throws nothing: if a touching pair might have coincident centres (dist2 at or below
 /// (2e-12 rsum)^2, a superset of the scalar test dist <= 1e-12 rsum) or a NaN, it returns 0 before
 /// touching any force, and the scalar loop redoes the list and raises the error.
-DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs) {
+DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs,
+                                      bool store) {
   const std::size_t np = pairs.size();
   const double* __restrict X = ps.x.data()->data();
   const double* __restrict V = ps.v.data()->data();
@@ -272,8 +273,10 @@ DEM_SIMD_TARGET std::size_t pair_loop(ParticleStore& ps, const ContactTable& tab
       active[p] = 1;
       double* h = H + 6 * p;
       h[0] = s[9][l]; h[1] = s[10][l]; h[2] = s[11][l]; h[3] = s[12][l]; h[4] = s[13][l]; h[5] = s[14][l];
-      pF[3 * p] = s[0][l]; pF[3 * p + 1] = s[1][l]; pF[3 * p + 2] = s[2][l];
-      pFn[p] = s[15][l];
+      if (store) {
+        pF[3 * p] = s[0][l]; pF[3 * p + 1] = s[1][l]; pF[3 * p + 2] = s[2][l];
+        pFn[p] = s[15][l];
+      }
       const std::size_t a = static_cast<std::size_t>(ai[l]), b = static_cast<std::size_t>(bi[l]);
       Fp[3 * b] += s[0][l]; Fp[3 * b + 1] += s[1][l]; Fp[3 * b + 2] += s[2][l];
       Tp[3 * b] += s[3][l]; Tp[3 * b + 1] += s[4][l]; Tp[3 * b + 2] += s[5][l];

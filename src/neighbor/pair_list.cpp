@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "dem/core/error.hpp"
 #include "dem/particles/particle_store.hpp"
@@ -12,6 +14,7 @@ namespace dem {
 void PairList::clear() {
   i.clear(); j.clear(); hist.clear(); active.clear(); type.clear();
   F.clear(); Fn.clear();
+  results_current = false;
 }
 
 void PairList::resize_results() {
@@ -19,6 +22,15 @@ void PairList::resize_results() {
   hist.resize(n);
   active.resize(n, 0);
   F.resize(n); Fn.resize(n);
+  results_current = false;
+}
+
+void PairList::require_results(const char* reader) const {
+  if (!results_current)
+    throw std::logic_error(std::string(reader) +
+                           ": the per-pair forces were not stored by the last contact-kernel call (the kernel "
+                           "stores them only on steps that read them: measure, observe, health; "
+                           "SimSettings::store_pair_results for every step)");
 }
 
 void WallContactList::clear() {

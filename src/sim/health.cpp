@@ -215,7 +215,8 @@ void scan_contacts(const ParticleStore& ps, const PairList& pairs, const WallCon
     const double e = 0.5 * std::fabs(Fn) * g;
     if (std::isfinite(e) && e > 0) r.elastic_energy.add(std::min(e, 1e15));
   };
-  const bool have_fn = pairs.Fn.size() == pairs.size() && pairs.active.size() == pairs.size();
+  const bool have_fn =
+      pairs.results_current && pairs.Fn.size() == pairs.size() && pairs.active.size() == pairs.size();
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const std::int32_t a = pairs.i[k], b = pairs.j[k];
     if (static_cast<std::size_t>(a) >= nown) continue;  // each pair once: the owner of its lower id

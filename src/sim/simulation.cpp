@@ -163,6 +163,7 @@ void Simulation::measure(SyncData& d) const {
     d.max_speed = std::max(d.max_speed, ps_.v[a].norm());
   }
   d.n_particles.add(static_cast<double>(nown));
+  pairs_.require_results("Simulation::measure");
   for (std::size_t k = 0; k < pairs_.size(); ++k) {
     if (!pairs_.active[k] || static_cast<std::size_t>(pairs_.i[k]) >= nown) continue;  // count once: owner of lo
     const std::int32_t a = pairs_.i[k], b = pairs_.j[k];
@@ -201,10 +202,16 @@ void Simulation::step(Controller& ctrl) {
   // is left waiting.
   local_fault_.clear();
   SyncData d;
+  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
+  // (whose sums would throw on a NaN on one rank only)
+  const bool health_now =
+      (s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe;
+  // the per-pair results are written only when this step reads them (measure, observe, health)
+  const bool store_results = s_.store_pair_results || health_now;
   try {
     {
       StageTimers::Scope t(timers_, Stage::Contacts);
-      compute_pair_contacts(ps_, s_.table, s_.dt, pairs_);
+      compute_pair_contacts(ps_, s_.table, s_.dt, pairs_, store_results);
     }
     {
       StageTimers::Scope t(timers_, Stage::Walls);
@@ -214,9 +221,7 @@ void Simulation::step(Controller& ctrl) {
   } catch (const NumericalError& e) {
     local_fault_ = e.what();
   }
-  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
-  // (whose sums would throw on a NaN on one rank only)
-  if ((s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe) {
+  if (health_now) {
     StageTimers::Scope t(timers_, Stage::Stats);
     check_health(true);
   }

@@ -232,6 +232,7 @@ LocalNetwork local_network(const Simulation& sim) {
   const auto& ps = sim.particles();
   const auto& pl = sim.pairs();
   const std::size_t nown = ps.n_owned();
+  pl.require_results("local_network");
   net.particle_material.assign(ps.mat.begin(), ps.mat.begin() + static_cast<long>(nown));
   net.particle_contacts.assign(nown, 0);
   for (std::size_t k = 0; k < pl.size(); ++k) {

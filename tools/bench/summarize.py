@@ -33,6 +33,13 @@ def parse(path):
             r[k] = float(kv[k]) if k in kv else None
         for s in STAGES:
             r["t_" + s] = float(kv.get("time_" + s, "nan"))
+        # every rank's stage times and preemptions (dem_bench since 2026-12-18; absent before)
+        for s in ("contacts", "walls", "integrate", "ghosts", "comm"):
+            m = re.search(rf"^rank_time_{s} = (.*)$", txt, re.M)
+            if m:
+                r["rt_" + s] = [float(x) for x in m.group(1).split()]
+        m = re.search(r"^rank_preemptions = (.*)$", txt, re.M)
+        r["preempt"] = [float(x) for x in m.group(1).split()] if m else None
     else:
         m = re.search(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", txt)
         if not m:
@@ -139,6 +146,20 @@ def main():
                              f"{med([r['forward_bytes_per_step'] for r in g]):.0f} | {med([r['messages_per_step'] for r in g]):.0f} | "
                              f"{med([r['rebuilds'] for r in g]):.0f} |")
             lines.append("")
+            # each rank of each multi-rank run: who waits, and how often a rank lost its core
+            multi = [r for k in ours_keys if k[2] > 1 for r in groups[k] if r.get("rt_comm")]
+            if multi:
+                lines += ["Each rank of the multi-rank runs (seconds in the timed steps; preempted = times another "
+                          "task took the rank's core, each one a wait for the other ranks at the next synchronisation):",
+                          "", "| run | rank | contacts | walls | integrate | ghosts | comm | preempted |",
+                          "|---|---|---|---|---|---|---|---|"]
+                for r in sorted(multi, key=lambda r: (r["code"], r["np"], r["rep"])):
+                    for q in range(r["np"]):
+                        cells = " | ".join(f"{r['rt_' + s][q]:.2f}" if r.get("rt_" + s) else "–"
+                                           for s in ("contacts", "walls", "integrate", "ghosts", "comm"))
+                        pre = f"{r['preempt'][q]:.0f}" if r.get("preempt") else "–"
+                        lines.append(f"| {r['code']} np{r['np']} r{r['rep']} | {q} | {cells} | {pre} |")
+                lines.append("")
     md = "\n".join(lines) + "\n"
     open(os.path.join(out, "summary.md"), "w").write(md)
     with open(os.path.join(out, "summary.csv"), "w", newline="") as f:

@@ -13,11 +13,14 @@ class ParticleStore;
 class Config;
 
 /// Evaluate every pair: geometry and relative motion from i's (lower id's) side, history update,
-/// results F (force on j) and Fn per pair. A pair that separates loses its history (SPEC §2).
+/// and, when `store_results`, the results F (force on j) and Fn per pair (pairs.results_current
+/// says which). A pair that separates loses its history (SPEC §2).
 /// Sets ps.f and ps.t of every local particle to the sum of its pair forces and torques, added in
-/// pair-list order (partner-id order, see PairList).
+/// pair-list order (partner-id order, see PairList). Forces, torques and histories are the same
+/// bits whether or not the results are stored.
 /// The list must come from sort_pairs_by_id, which also fills pairs.type (std::logic_error otherwise).
-void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs);
+void compute_pair_contacts(ParticleStore& ps, const ContactTable& table, double dt, PairList& pairs,
+                           bool store_results = true);
 
 /// Parameters of each of the six walls (wall-particle column of Table 2; the platen-friction
 /// effect may give the x walls their own friction).

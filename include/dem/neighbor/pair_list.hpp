@@ -28,14 +28,21 @@ struct PairList {
   std::vector<ContactHistory> hist;
   std::vector<std::uint8_t> active;  ///< contact active (history valid)
   std::vector<std::uint8_t> type;    ///< ContactType of the pair (filled by sort_pairs_by_id)
-  // results of the last contact-kernel call (valid where active)
+  // results of the last contact-kernel call that stored them (valid where active and
+  // results_current): the kernel writes them only on the steps that read them (issue 8,
+  // "statistics only at output steps"; Simulation::step)
   std::vector<Vec3> F;    ///< force on j [N]
   std::vector<double> Fn; ///< elastic normal force [N]
+  /// F and Fn are those of the last kernel call (false after a call with store_results = false,
+  /// and after a rebuild until the next storing call). Readers check it (require_results).
+  bool results_current = false;
   /// Kernel scratch, not state: the SIMD kernel's list of the touching pairs of the current call
   /// (never copied, migrated or read elsewhere).
   std::vector<std::int32_t> touching;
 
   std::size_t size() const { return i.size(); }
+  /// Throws std::logic_error naming `reader` unless F and Fn are those of the last kernel call.
+  void require_results(const char* reader) const;
   void clear();
   void resize_results();
   /// Append (a, b) ordered by global id.

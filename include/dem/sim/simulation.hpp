@@ -85,6 +85,10 @@ struct SimSettings {
   int check_every = 20;          ///< rebuilds between imbalance checks
   double overlap_report_frac = 0.2;
   HealthSettings health;         ///< numerical fault detectors (faults.*, issue 9)
+  /// Store the per-pair results (PairList::F, Fn) at every step. Off: only on the steps that read
+  /// them (measure, observe, the full health check), 32 bytes less memory traffic per pair on the
+  /// others (issue 8). Tools that read sim.pairs() after an arbitrary step set it.
+  bool store_pair_results = false;
 };
 
 class Simulation {
