@@ -718,6 +718,8 @@ int Loop::run() {
     double J_conf = 0, ssr_conf = 0, dchi2_conf = 0, pen_conf = -1e300;
     double J_line = NAN, step_line = NAN;  ///< best point of the Gauss-Newton line and its step factor
     double J_heldout = NAN;                ///< the confirmed point on the held-out tests (reported only)
+    bool from_probe = false;  ///< confirmed without a usable screen (no gain): its line runs at the probe
+    bool at_off = false;      ///< its confirmed point has the effect off: a base-model point, never a winner
     Model point;
   };
   std::vector<Cand> cands;
@@ -772,20 +774,29 @@ int Loop::run() {
     // already have absorbed it (Hertz into a 3-4x stiffer E*ss: the larger study of
     // docs/calibration.md screened it at -30 % and -451 % on data that carry it), so its screen
     // says little: every switch is confirmed, with its joint refit of the base parameters.
+    // The best diagnosis.confirm_top continuous candidates are confirmed, in screen order. One whose
+    // linearised screen shows no gain (a wrong sign: its projected sensitivity points away from the
+    // residual at the base point) still fills a free place, with its line at 0.5/1/2 x the probe
+    // value from the base point: the larger platen study of docs/calibration.md screened platen
+    // friction at 0 % on data that carry it, while a confirmed "cohesion" ended at f = 0.
     const bool is_switch = cd.e->params[0].discrete;
-    if (!is_switch && (n_confirmed >= c.confirm_top || !(cd.s.gain > 0))) continue;
+    if (!is_switch && n_confirmed >= c.confirm_top) continue;
     if (!is_switch) ++n_confirmed;
+    Cand& cm = cands[order[r]];
+    cm.from_probe = !is_switch && !(cd.s.gain > 0);
+    const EffectParam& ep = cd.e->params[0];
     for (double a : kSteps) {
       std::vector<double> u = ub;
-      for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + a * cd.s.delta_b[j], 0.0, 1.0);
+      if (!cm.from_probe)
+        for (std::size_t j = 0; j < u.size(); ++j) u[j] = std::clamp(u[j] + a * cd.s.delta_b[j], 0.0, 1.0);
       Model mc = base;
       const std::vector<double> xc = sp.to_x(u);
       for (std::size_t i = 0; i < xc.size(); ++i) mc.set(sp.p[i].key, xc[i]);
       mc.effect = cd.e;
       mc.ev.clear();
-      for (const auto& ep : cd.e->params) mc.ev.push_back(ep.discrete ? ep.hi : ep.off);
-      const EffectParam& ep = cd.e->params[0];
-      mc.ev[0] = std::clamp(ep.off + (ep.discrete ? 1.0 : a) * cd.s.delta_e, ep.lo, ep.hi);
+      for (const auto& q : cd.e->params) mc.ev.push_back(q.discrete ? q.hi : q.off);
+      const double step = cm.from_probe ? ep.probe - ep.off : cd.s.delta_e;
+      mc.ev[0] = std::clamp(ep.off + (ep.discrete ? 1.0 : a) * step, ep.lo, ep.hi);
       line_models.push_back(mc);
     }
     conf_idx.push_back(order[r]);
@@ -825,9 +836,26 @@ int Loop::run() {
       cd.confirmed = true;
       cd.J_conf = pe[1 + k].J;
       cd.ssr_conf = whitened_ssr(stacked(pe[1 + k].mean, c), noise);
+      if (!ph.empty()) cd.J_heldout = ph[1 + k].J;
+      // A refit that ends with the effect off is a point of the base model: it cannot be the winner,
+      // and if it fits better than the null refit it IS the best null model (its gain would otherwise
+      // be credited to an effect it does not use: the larger platen study, cohesion f -> 0).
+      cd.at_off = effect_is_off(cd.point.ev, cd.e->params);
+      if (cd.at_off && c.confirm_null && cd.ssr_conf < ssr_null && cd.J_conf < J_null) {
+        null_model = cd.point;
+        null_model.effect = nullptr;
+        null_model.ev.clear();
+        J_null = cd.J_conf;
+        ssr_null = cd.ssr_conf;
+        J_null_heldout = cd.J_heldout;
+        log("the " + cd.e->name + " refit ended with the effect off and fits better than the null refit: it is the "
+            "null model (J " + fixed(J_null, 4) + ")");
+      }
+    }
+    for (std::size_t k : conf_idx) {
+      Cand& cd = cands[k];
       cd.dchi2_conf = (ssr_null - cd.ssr_conf) * noise.n_eff / noise.n;
       cd.pen_conf = cd.dchi2_conf - penalty(static_cast<int>(cd.e->params.size()), noise, c.criterion);
-      if (!ph.empty()) cd.J_heldout = ph[1 + k].J;
     }
   }
   const Cand* winner = nullptr;
@@ -835,7 +863,9 @@ int Loop::run() {
     // a winner must beat the noise (whitened, penalised, against the null refit) AND lower the
     // objective itself: whitening weights blocks by their seed scatter, and a step can lower that
     // sum while J rises
-    if (cd.confirmed && cd.pen_conf > 0 && cd.J_conf < J_null && (!winner || cd.pen_conf > winner->pen_conf)) winner = &cd;
+    if (cd.confirmed && !cd.at_off && cd.pen_conf > 0 && cd.J_conf < J_null &&
+        (!winner || cd.pen_conf > winner->pen_conf))
+      winner = &cd;
   std::string verdict;
   if (winner) {
     verdict = "the residual points to '" + winner->e->name + "' (" + winner->e->title + "): confirmed " + c.criterion +
@@ -1012,6 +1042,8 @@ int Loop::run() {
         x["confirm_point"] = cd.point.json();
         x["confirm_line_J"] = cd.J_line;
         x["confirm_line_step"] = cd.step_line;
+        x["confirm_line_from_probe"] = cd.from_probe;
+        x["confirm_effect_off"] = cd.at_off;
         if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
       }
       cj.push_back(x);
@@ -1162,9 +1194,11 @@ int Loop::run() {
        << ". Base J = " << fixed(E0.J, 4) << ", whitened SSR = " << num(ssr0, 5) << ". Criterion " << c.criterion
        << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter).\n\n";
     md << "Confirmation: each of the best " << c.confirm_top << " screened candidates (and every switch, e.g. hertz, whatever its screen) is run along its Gauss-Newton line "
-          "(0.5, 1, 2 x the step) and refitted jointly with the base parameters from the best point of the line ("
-       << c.confirm_maxeval << " BOBYQA evaluations). "
-       << (conf_idx.empty() ? std::string("No candidate screened with a positive gain, so none was confirmed and no null refit was run.")
+          "(0.5, 1, 2 x the step; a candidate whose screen shows no gain: 0.5, 1, 2 x its probe value from the base point) "
+          "and refitted jointly with the base parameters from the best point of the line ("
+       << c.confirm_maxeval << " BOBYQA evaluations). A refit that ends with its effect off is a base-model point: never the winner, "
+          "and the null model when it fits better than the null refit. "
+       << (conf_idx.empty() ? std::string("No candidate was confirmed and no null refit was run.")
            : c.confirm_null ? "The base parameters alone get the same refit (null refit: J = " + fixed(J_null, 4) +
                                 (std::isnan(J_null_heldout) ? std::string() : ", held-out J = " + fixed(J_null_heldout, 4)) +
                                 "); confirmed scores are against it."
@@ -1175,9 +1209,9 @@ int Loop::run() {
       const Cand& cd = cands[order[r]];
       md << "| " << r + 1 << " | " << cd.e->name << " | " << fixed(100 * cd.s.frac_explained, 1) << " %"
          << (cd.s.wrong_sign ? " (wrong sign)" : "") << " | " << num(cd.s.penalised, 4) << " | " << cd.e->params[0].name
-         << " = " << num(cd.e->params[0].off + cd.s.delta_e, 3) << " | "
+         << " = " << num(cd.e->params[0].off + cd.s.delta_e, 3) << (cd.from_probe ? " (line at the probe)" : "") << " | "
          << (cd.confirmed ? fixed(cd.J_line, 4) + " (x" + num(cd.step_line, 2) + ")" : std::string("-")) << " | "
-         << (cd.confirmed ? fixed(cd.J_conf, 4) : std::string("-")) << " | "
+         << (cd.confirmed ? fixed(cd.J_conf, 4) + (cd.at_off ? " (effect off)" : "") : std::string("-")) << " | "
          << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " | "
          << (cd.confirmed && !std::isnan(cd.J_heldout) ? fixed(cd.J_heldout, 4) : std::string("-")) << " |\n";
     }

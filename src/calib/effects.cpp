@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "dem/core/error.hpp"
 #include "dem/particles/sample_generator.hpp"
@@ -70,6 +71,14 @@ std::vector<Effect> build() {
 double linear_kn_equal(double E_star, double R) { return E_star * std::numbers::pi * R * R / (2.0 * R); }
 
 double hertz_matched_E_eff(double kn, double R_eff, double F) { return std::sqrt(kn * kn * kn / (6.0 * R_eff * F)); }
+
+bool effect_is_off(const std::vector<double>& ev, const std::vector<EffectParam>& params) {
+  if (ev.size() != params.size()) throw InputError("effect_is_off: " + std::to_string(ev.size()) + " values for " +
+                                                   std::to_string(params.size()) + " parameters");
+  for (std::size_t i = 0; i < ev.size(); ++i)
+    if (!(std::fabs(ev[i] - params[i].off) <= 1e-9 * (params[i].hi - params[i].lo))) return false;
+  return true;
+}
 
 bool Effect::applicable(const EffectContext& c) const {
   if (name == "stiffening") return c.has_rubber;

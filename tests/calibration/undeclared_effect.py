@@ -112,7 +112,7 @@ def main():
     print("\ncandidates (screen -> confirm):")
     for c in dg["candidates"]:
         print(f"  {c['effect']:11s} screen {c['screen_penalised']:10.3g}  explained {100 * c['screen_frac_explained']:5.1f} %"
-              + (f"  confirmed J {c['confirm_J']:.4f} score {c['confirm_penalised']:.3g}" if c["confirmed"] else ""))
+              + (f"  confirmed J {c['confirm_J']:.4f} score {c['confirm_penalised']:.3g}" + (" (effect off)" if c.get('confirm_effect_off') else "") if c["confirmed"] else ""))
     e = rep["errors"]
     jb, jf = e["base"]["calibration_J"], e.get("final", {}).get("calibration_J")
     vb, vf = e["base"].get("validation_J"), e.get("final", {}).get("validation_J")

@@ -344,6 +344,19 @@ TEST(CalibEffects, ParametersMapOntoConfigKeys) {
   EXPECT_THROW(find_effect("platen").apply(c, {0.1, 0.2}, ctx), InputError);
 }
 
+TEST(CalibEffects, AnEffectRefittedToItsOffValueIsTheBaseModel) {
+  const auto& coh = find_effect("cohesion").params;  // off 0, range 0..2
+  EXPECT_TRUE(effect_is_off({0.0}, coh));
+  EXPECT_TRUE(effect_is_off({1e-12}, coh));
+  EXPECT_FALSE(effect_is_off({1e-6}, coh));
+  EXPECT_FALSE(effect_is_off({0.58}, coh));
+  const auto& hertz = find_effect("hertz").params;  // a switch: off 0, on 1
+  EXPECT_TRUE(effect_is_off({0.0}, hertz));
+  EXPECT_FALSE(effect_is_off({1.0}, hertz));
+  EXPECT_FALSE(effect_is_off({std::nan("")}, coh));
+  EXPECT_THROW(effect_is_off({0.0, 0.0}, coh), InputError);
+}
+
 TEST(CalibEffects, HertzMatchedToTheLinearStiffnessAtTheReferenceForce) {
   // the matched Hertz contact has tangent stiffness = linear kn at F = sigma d^2 (law of contact_law.hpp)
   Config c;

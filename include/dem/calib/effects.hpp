@@ -51,6 +51,11 @@ struct Effect {
   std::vector<std::string> keys() const;
 };
 
+/// Whether the values `ev` (one per parameter of `params`) leave the effect off: every parameter
+/// within 1e-9 of its range from its `off` value (a refit that drives the effect there is a point
+/// of the base model). Sizes must agree (InputError).
+bool effect_is_off(const std::vector<double>& ev, const std::vector<EffectParam>& params);
+
 /// Every registered effect, in a fixed order.
 const std::vector<Effect>& effect_registry();
 /// The effect called `name`; InputError listing the valid names otherwise.
