@@ -859,15 +859,26 @@ int Loop::run() {
     }
   }
   const Cand* winner = nullptr;
-  for (const auto& cd : cands)
-    // a winner must beat the noise (whitened, penalised, against the null refit) AND lower the
-    // objective itself: whitening weights blocks by their seed scatter, and a step can lower that
-    // sum while J rises
-    if (cd.confirmed && !cd.at_off && cd.pen_conf > 0 && cd.J_conf < J_null &&
-        (!winner || cd.pen_conf > winner->pen_conf))
-      winner = &cd;
+  // Nothing to explain when the best base model already fits to within the seed scatter: its J is
+  // at or below what a perfect model would give (the noise-only J). The larger stiffening study of
+  // docs/calibration.md had J 0.075 against a noise-only 0.090, and a whitened score of 66 "noise
+  // units" for a 1.7 % lower J (the whitening trusts blocks whose scatter two seeds underestimate).
+  // A winner must also beat the noise (whitened, penalised, against the null refit) AND lower the
+  // objective itself: whitening weights blocks by their seed scatter, and a step can lower that sum
+  // while J rises.
+  const double J_noise = std::sqrt(noise.noise_ssr());
+  const bool beyond_noise = J_null > J_noise;
+  {
+    std::vector<ConfirmedCandidate> cc;
+    for (const auto& cd : cands) cc.push_back({cd.confirmed, cd.at_off, cd.pen_conf, cd.J_conf});
+    const int w = select_winner(cc, J_null, J_noise);
+    if (w >= 0) winner = &cands[static_cast<std::size_t>(w)];
+  }
   std::string verdict;
-  if (winner) {
+  if (!beyond_noise) {
+    verdict = "no effect is added: the base model fits to within the noise (J " + fixed(J_null, 4) +
+              " <= noise-only J " + fixed(J_noise, 4) + ")";
+  } else if (winner) {
     verdict = "the residual points to '" + winner->e->name + "' (" + winner->e->title + "): confirmed " + c.criterion +
               " gain " + num(winner->pen_conf, 4) + " noise units over the " + (c.confirm_null ? "null refit" : "base model") +
               ", J " + fixed(J_null, 4) + " -> " + fixed(winner->J_conf, 4) + " after its confirming recalibration";

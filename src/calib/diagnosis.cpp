@@ -84,6 +84,17 @@ double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise) {
   return s;
 }
 
+int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise) {
+  if (!(J_null > J_noise)) return -1;
+  int w = -1;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const ConfirmedCandidate& x = c[k];
+    if (x.confirmed && !x.at_off && x.penalised > 0 && x.J < J_null && (w < 0 || x.penalised > c[w].penalised))
+      w = static_cast<int>(k);
+  }
+  return w;
+}
+
 double penalty(int k, const NoiseModel& noise, const std::string& criterion) {
   return criterion == "bic" ? k * std::log(std::max(noise.n_eff, 1.0)) : 2.0 * k;
 }

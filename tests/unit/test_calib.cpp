@@ -403,6 +403,20 @@ TEST(CalibEffects, StiffeningAndCohesionLawsAsInSpec8) {
 
 // ---------------------------------------------------------------- diagnosis and optimiser
 
+TEST(CalibDiagnosis, WinnerBeatsTheNoiseLowersJAndUsesItsEffect) {
+  // {confirmed, at_off, penalised, J}; null model J 0.10, noise-only J 0.05
+  const ConfirmedCandidate good{true, false, 20.0, 0.06}, better{true, false, 40.0, 0.07};
+  EXPECT_EQ(select_winner({good}, 0.10, 0.05), 0);
+  EXPECT_EQ(select_winner({good, better}, 0.10, 0.05), 1);               // the largest penalised gain
+  EXPECT_EQ(select_winner({good, {true, true, 90.0, 0.05}}, 0.10, 0.05), 0);  // effect off: a base point
+  EXPECT_EQ(select_winner({{true, false, 90.0, 0.11}}, 0.10, 0.05), -1);  // raises J
+  EXPECT_EQ(select_winner({{true, false, -1.0, 0.06}}, 0.10, 0.05), -1);  // does not beat the noise
+  EXPECT_EQ(select_winner({{false, false, 90.0, 0.01}}, 0.10, 0.05), -1); // never refitted
+  EXPECT_EQ(select_winner({good, better}, 0.05, 0.05), -1);               // base already within the noise
+  EXPECT_EQ(select_winner({good, better}, 0.075, 0.090), -1);             // (the larger stiffening study)
+  EXPECT_EQ(select_winner({}, 0.10, 0.05), -1);
+}
+
 TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
   // residual = base direction + 0.7 x effect direction + noise: a base refit removes the first, the
   // effect explains the rest; an effect parallel to the base direction explains nothing extra.

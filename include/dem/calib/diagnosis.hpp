@@ -55,6 +55,20 @@ ScreenResult screen_effect(const std::vector<double>& r0, const std::vector<std:
                            const std::vector<double>& s, double lo, double hi, bool discrete, const NoiseModel& noise,
                            int k, const std::string& criterion);
 
+/// A candidate after its confirming refit, as the winner rule sees it.
+struct ConfirmedCandidate {
+  bool confirmed = false;  ///< it was refitted (otherwise never the winner)
+  bool at_off = false;     ///< its refit ended with the effect off (effect_is_off): a base-model point
+  double penalised = 0;    ///< whitened gain over the null model minus the parameter penalty
+  double J = 0;            ///< its objective after the refit
+};
+
+/// The winner of the diagnosis, or -1: the confirmed candidate with the largest penalised gain among
+/// those that beat the noise (penalised > 0), lower the objective below the null model's J_null, and
+/// do not end with their effect off; and none at all when J_null <= J_noise (the base model already
+/// fits to within the seed scatter: nothing is left to explain).
+int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise);
+
 /// Whitened SSR, |r / sd|^2.
 double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise);
 /// Parameter penalty of the criterion.
