@@ -344,6 +344,19 @@ TEST(CalibEffects, ParametersMapOntoConfigKeys) {
   EXPECT_THROW(find_effect("platen").apply(c, {0.1, 0.2}, ctx), InputError);
 }
 
+TEST(CalibEffects, AnEffectRefittedToItsOffValueIsTheBaseModel) {
+  const auto& coh = find_effect("cohesion").params;  // off 0, range 0..2
+  EXPECT_TRUE(effect_is_off({0.0}, coh));
+  EXPECT_TRUE(effect_is_off({1e-12}, coh));
+  EXPECT_FALSE(effect_is_off({1e-6}, coh));
+  EXPECT_FALSE(effect_is_off({0.58}, coh));
+  const auto& hertz = find_effect("hertz").params;  // a switch: off 0, on 1
+  EXPECT_TRUE(effect_is_off({0.0}, hertz));
+  EXPECT_FALSE(effect_is_off({1.0}, hertz));
+  EXPECT_FALSE(effect_is_off({std::nan("")}, coh));
+  EXPECT_THROW(effect_is_off({0.0, 0.0}, coh), InputError);
+}
+
 TEST(CalibEffects, HertzMatchedToTheLinearStiffnessAtTheReferenceForce) {
   // the matched Hertz contact has tangent stiffness = linear kn at F = sigma d^2 (law of contact_law.hpp)
   Config c;
@@ -389,6 +402,20 @@ TEST(CalibEffects, StiffeningAndCohesionLawsAsInSpec8) {
 }
 
 // ---------------------------------------------------------------- diagnosis and optimiser
+
+TEST(CalibDiagnosis, WinnerBeatsTheNoiseLowersJAndUsesItsEffect) {
+  // {confirmed, at_off, penalised, J}; null model J 0.10, noise-only J 0.05
+  const ConfirmedCandidate good{true, false, 20.0, 0.06}, better{true, false, 40.0, 0.07};
+  EXPECT_EQ(select_winner({good}, 0.10, 0.05), 0);
+  EXPECT_EQ(select_winner({good, better}, 0.10, 0.05), 1);               // the largest penalised gain
+  EXPECT_EQ(select_winner({good, {true, true, 90.0, 0.05}}, 0.10, 0.05), 0);  // effect off: a base point
+  EXPECT_EQ(select_winner({{true, false, 90.0, 0.11}}, 0.10, 0.05), -1);  // raises J
+  EXPECT_EQ(select_winner({{true, false, -1.0, 0.06}}, 0.10, 0.05), -1);  // does not beat the noise
+  EXPECT_EQ(select_winner({{false, false, 90.0, 0.01}}, 0.10, 0.05), -1); // never refitted
+  EXPECT_EQ(select_winner({good, better}, 0.05, 0.05), -1);               // base already within the noise
+  EXPECT_EQ(select_winner({good, better}, 0.075, 0.090), -1);             // (the larger stiffening study)
+  EXPECT_EQ(select_winner({}, 0.10, 0.05), -1);
+}
 
 TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
   // residual = base direction + 0.7 x effect direction + noise: a base refit removes the first, the
