@@ -160,6 +160,9 @@ const std::vector<Key>& keys() {
          c.criterion = as_str(v, "diagnosis.criterion");
          if (c.criterion != "aic" && c.criterion != "bic") throw InputError("calibration config: 'diagnosis.criterion' must be aic or bic");
        }},
+      {"diagnosis.min_explained", "0.25", "share of the systematic residual (J_null^2 - J^2) / (J_null^2 - J_noise^2) a "
+                                           "winner must explain (0: any gain that beats the noise)",
+       [](CalibConfig& c, const toml::value& v) { c.min_explained = as_num(v, "diagnosis.min_explained"); range(c.min_explained, 0, 1, "diagnosis.min_explained"); }},
       {"diagnosis.fd_rel_step", "0.05", "finite-difference step of the base parameters (normalised coordinates)",
        [](CalibConfig& c, const toml::value& v) { c.fd_rel_step = as_num(v, "diagnosis.fd_rel_step"); range(c.fd_rel_step, 0, 0.5, "diagnosis.fd_rel_step", true); }},
       // ---- synthesize

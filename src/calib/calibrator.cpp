@@ -62,9 +62,12 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   if (c.r->evals >= c.maxeval) throw nlopt::forced_stop();
   return std::isfinite(J) ? J : 1e30;
 }
-/// Evaluate the start point exactly (outside NLopt), recorded like any other evaluation.
-void trampoline_start(const std::vector<double>& u, Ctx& c) {
-  const std::vector<double> x = c.s->to_x(u);
+/// Evaluate the start point exactly (outside NLopt), recorded like any other evaluation: at x0
+/// itself, not at to_x(to_u(x0)), which can differ in the last bits (log-scale moduli). A DEM run
+/// at a point one ulp away is a new simulation with its own chaotic scatter (the KFS loop: the
+/// confirmed point J 0.5501 came back as 0.5536, and the "recalibration" ended worse than it began).
+void trampoline_start(const std::vector<double>& x0, const std::vector<double>& u, Ctx& c) {
+  const std::vector<double>& x = x0;
   const double J = (*c.f)(x);
   c.seen.emplace_back(u, J);
   c.r->trace_x.push_back(x);
@@ -94,7 +97,7 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
   // never end worse than the point it started from.
   Ctx c{&f, &space, &r, maxeval, nullptr, {}};
   {
-    trampoline_start(u, c);
+    trampoline_start(x0, u, c);
     if (r.evals >= maxeval) {
       r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
       return r;

@@ -871,7 +871,7 @@ int Loop::run() {
   {
     std::vector<ConfirmedCandidate> cc;
     for (const auto& cd : cands) cc.push_back({cd.confirmed, cd.at_off, cd.pen_conf, cd.J_conf});
-    const int w = select_winner(cc, J_null, J_noise);
+    const int w = select_winner(cc, J_null, J_noise, c.min_explained);
     if (w >= 0) winner = &cands[static_cast<std::size_t>(w)];
   }
   std::string verdict;
@@ -883,13 +883,20 @@ int Loop::run() {
               " gain " + num(winner->pen_conf, 4) + " noise units over the " + (c.confirm_null ? "null refit" : "base model") +
               ", J " + fixed(J_null, 4) + " -> " + fixed(winner->J_conf, 4) + " after its confirming recalibration";
   } else {
-    std::string raised;
-    for (const auto& cd : cands)
-      if (cd.confirmed && cd.pen_conf > 0 && !(cd.J_conf < J_null))
+    std::string raised, small;
+    for (const auto& cd : cands) {
+      if (!cd.confirmed || cd.at_off || !(cd.pen_conf > 0)) continue;
+      if (!(cd.J_conf < J_null))
         raised += (raised.empty() ? "" : ", ") + cd.e->name + " (J " + fixed(J_null, 4) + " -> " + fixed(cd.J_conf, 4) + ")";
-    verdict = raised.empty() ? "no candidate beats the noise: no effect is added"
-                             : "no effect is added: no candidate beats the noise while lowering J; " + raised +
-                                   " lowered the noise-whitened residual but raised J";
+      else
+        small += (small.empty() ? "" : ", ") + cd.e->name + " (J " + fixed(J_null, 4) + " -> " + fixed(cd.J_conf, 4) + ": " +
+                 fixed(100 * explained_share(cd.J_conf, J_null, J_noise), 1) + " %)";
+    }
+    verdict = "no effect is added: ";
+    if (raised.empty() && small.empty()) verdict += "no candidate beats the noise";
+    if (!small.empty())
+      verdict += "no candidate explains " + fixed(100 * c.min_explained, 0) + " % of the residual beyond the noise (diagnosis.min_explained); " + small;
+    if (!raised.empty()) verdict += std::string(small.empty() ? "" : "; ") + raised + " lowered the noise-whitened residual but raised J";
   }
   log("diagnosis: " + verdict);
 
@@ -1055,6 +1062,7 @@ int Loop::run() {
         x["confirm_line_step"] = cd.step_line;
         x["confirm_line_from_probe"] = cd.from_probe;
         x["confirm_effect_off"] = cd.at_off;
+        x["confirm_explained_share"] = explained_share(cd.J_conf, J_null, J_noise);
         if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
       }
       cj.push_back(x);
@@ -1222,7 +1230,7 @@ int Loop::run() {
          << (cd.s.wrong_sign ? " (wrong sign)" : "") << " | " << num(cd.s.penalised, 4) << " | " << cd.e->params[0].name
          << " = " << num(cd.e->params[0].off + cd.s.delta_e, 3) << (cd.from_probe ? " (line at the probe)" : "") << " | "
          << (cd.confirmed ? fixed(cd.J_line, 4) + " (x" + num(cd.step_line, 2) + ")" : std::string("-")) << " | "
-         << (cd.confirmed ? fixed(cd.J_conf, 4) + (cd.at_off ? " (effect off)" : "") : std::string("-")) << " | "
+         << (cd.confirmed ? fixed(cd.J_conf, 4) + (cd.at_off ? " (effect off)" : " (" + fixed(100 * explained_share(cd.J_conf, J_null, J_noise), 0) + " % of the residual beyond the noise)") : std::string("-")) << " | "
          << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " | "
          << (cd.confirmed && !std::isnan(cd.J_heldout) ? fixed(cd.J_heldout, 4) : std::string("-")) << " |\n";
     }

@@ -84,12 +84,18 @@ double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise) {
   return s;
 }
 
-int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise) {
+double explained_share(double J, double J_null, double J_noise) {
+  const double sys = J_null * J_null - J_noise * J_noise;
+  return sys > 0 ? (J_null * J_null - J * J) / sys : 0.0;
+}
+
+int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise, double min_explained) {
   if (!(J_null > J_noise)) return -1;
   int w = -1;
   for (std::size_t k = 0; k < c.size(); ++k) {
     const ConfirmedCandidate& x = c[k];
-    if (x.confirmed && !x.at_off && x.penalised > 0 && x.J < J_null && (w < 0 || x.penalised > c[w].penalised))
+    if (x.confirmed && !x.at_off && x.penalised > 0 && x.J < J_null &&
+        explained_share(x.J, J_null, J_noise) >= min_explained && (w < 0 || x.penalised > c[w].penalised))
       w = static_cast<int>(k);
   }
   return w;

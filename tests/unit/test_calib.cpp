@@ -404,17 +404,34 @@ TEST(CalibEffects, StiffeningAndCohesionLawsAsInSpec8) {
 // ---------------------------------------------------------------- diagnosis and optimiser
 
 TEST(CalibDiagnosis, WinnerBeatsTheNoiseLowersJAndUsesItsEffect) {
-  // {confirmed, at_off, penalised, J}; null model J 0.10, noise-only J 0.05
+  // {confirmed, at_off, penalised, J}; null model J 0.10, noise-only J 0.05, no materiality limit
   const ConfirmedCandidate good{true, false, 20.0, 0.06}, better{true, false, 40.0, 0.07};
-  EXPECT_EQ(select_winner({good}, 0.10, 0.05), 0);
-  EXPECT_EQ(select_winner({good, better}, 0.10, 0.05), 1);               // the largest penalised gain
-  EXPECT_EQ(select_winner({good, {true, true, 90.0, 0.05}}, 0.10, 0.05), 0);  // effect off: a base point
-  EXPECT_EQ(select_winner({{true, false, 90.0, 0.11}}, 0.10, 0.05), -1);  // raises J
-  EXPECT_EQ(select_winner({{true, false, -1.0, 0.06}}, 0.10, 0.05), -1);  // does not beat the noise
-  EXPECT_EQ(select_winner({{false, false, 90.0, 0.01}}, 0.10, 0.05), -1); // never refitted
-  EXPECT_EQ(select_winner({good, better}, 0.05, 0.05), -1);               // base already within the noise
-  EXPECT_EQ(select_winner({good, better}, 0.075, 0.090), -1);             // (the larger stiffening study)
-  EXPECT_EQ(select_winner({}, 0.10, 0.05), -1);
+  EXPECT_EQ(select_winner({good}, 0.10, 0.05, 0.0), 0);
+  EXPECT_EQ(select_winner({good, better}, 0.10, 0.05, 0.0), 1);               // the largest penalised gain
+  EXPECT_EQ(select_winner({good, {true, true, 90.0, 0.05}}, 0.10, 0.05, 0.0), 0);  // effect off: a base point
+  EXPECT_EQ(select_winner({{true, false, 90.0, 0.11}}, 0.10, 0.05, 0.0), -1);  // raises J
+  EXPECT_EQ(select_winner({{true, false, -1.0, 0.06}}, 0.10, 0.05, 0.0), -1);  // does not beat the noise
+  EXPECT_EQ(select_winner({{false, false, 90.0, 0.01}}, 0.10, 0.05, 0.0), -1); // never refitted
+  EXPECT_EQ(select_winner({good, better}, 0.05, 0.05, 0.0), -1);               // base already within the noise
+  EXPECT_EQ(select_winner({good, better}, 0.075, 0.090, 0.0), -1);             // (the larger stiffening study)
+  EXPECT_EQ(select_winner({}, 0.10, 0.05, 0.0), -1);
+}
+
+TEST(CalibDiagnosis, WinnerExplainsAShareOfTheResidualBeyondTheNoise) {
+  // systematic residual J_null^2 - J_noise^2 = 0.01 - 0.0025 = 0.0075
+  EXPECT_NEAR(explained_share(0.05, 0.10, 0.05), 1.0, 1e-12);   // down to the noise: all of it
+  EXPECT_NEAR(explained_share(0.10, 0.10, 0.05), 0.0, 1e-12);
+  EXPECT_NEAR(explained_share(0.085, 0.10, 0.05), (0.01 - 0.085 * 0.085) / 0.0075, 1e-12);
+  EXPECT_EQ(explained_share(0.04, 0.05, 0.06), 0.0);  // no systematic residual
+  // KFS with remap: null 0.5641, platen 0.5501, noise-only 0.0767 -> 5 %: not the missing effect
+  const double kfs = explained_share(0.5501, 0.5641, 0.0767);
+  EXPECT_NEAR(kfs, 0.05, 0.005);
+  EXPECT_EQ(select_winner({{true, false, 50.5, 0.5501}}, 0.5641, 0.0767, 0.25), -1);
+  EXPECT_EQ(select_winner({{true, false, 50.5, 0.5501}}, 0.5641, 0.0767, 0.0), 0);
+  // the larger viscous study: null 0.0498, viscous 0.0299, noise-only 0.0294 -> 98 %
+  EXPECT_EQ(select_winner({{true, false, 12.1, 0.0299}}, 0.0498, 0.0294, 0.25), 0);
+  // a high score with a small share (13 %) is passed over for the one that explains the residual (85 %)
+  EXPECT_EQ(select_winner({{true, false, 60.0, 0.095}, {true, false, 5.0, 0.06}}, 0.10, 0.05, 0.25), 1);
 }
 
 TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
@@ -498,6 +515,32 @@ TEST(CalibOptimiser, EveryEvaluationIsANewPointAndTheBudgetIsKept) {
   EXPECT_EQ(r.evals, 7);
   for (std::size_t i = 0; i < r.trace_x.size(); ++i)
     for (std::size_t j = 0; j < i; ++j) EXPECT_NE(r.trace_x[i], r.trace_x[j]) << "points " << j << " and " << i;
+}
+
+TEST(CalibOptimiser, TheStartIsEvaluatedAtExactlyTheGivenPoint) {
+  // A recalibration starts from a point already simulated; evaluating it at to_x(to_u(x0)) instead
+  // (a different last bit for a log-scale modulus) re-runs a chaotic simulation and can end worse
+  // than where it started (the KFS loop: 0.5501 came back as 0.5536).
+  ParamSpace sp;
+  FreeParam a;
+  a.key = "E";
+  a.lo = 1e7;
+  a.hi = 1e9;
+  a.log = true;
+  sp.p = {a};
+  double x0 = 0;
+  for (double v = 5.854e7; v < 6e7; v += 1234.5)
+    if (sp.to_x(sp.to_u({v}))[0] != v) {
+      x0 = v;
+      break;
+    }
+  ASSERT_GT(x0, 0) << "no start whose round trip through u changes it (the test would not test)";
+  auto f = [&](const std::vector<double>& x) { return x[0] == x0 ? 0.0 : 1.0 + std::fabs(x[0] - x0) / x0; };
+  const OptResult r = minimize_bobyqa(f, sp, {x0}, 4, 0.2, 1e-4);
+  ASSERT_FALSE(r.trace_x.empty());
+  EXPECT_EQ(r.trace_x[0][0], x0);
+  EXPECT_EQ(r.J, 0.0) << "the start's own value was not kept as the best";
+  EXPECT_EQ(r.x[0], x0);
 }
 
 // ---------------------------------------------------------------- config

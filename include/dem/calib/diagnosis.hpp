@@ -63,11 +63,16 @@ struct ConfirmedCandidate {
   double J = 0;            ///< its objective after the refit
 };
 
+/// Share of the systematic residual a model with objective J explains: (J_null^2 - J^2) /
+/// (J_null^2 - J_noise^2), the part of J_null^2 above the noise-only level (0 if there is none).
+double explained_share(double J, double J_null, double J_noise);
+
 /// The winner of the diagnosis, or -1: the confirmed candidate with the largest penalised gain among
-/// those that beat the noise (penalised > 0), lower the objective below the null model's J_null, and
-/// do not end with their effect off; and none at all when J_null <= J_noise (the base model already
-/// fits to within the seed scatter: nothing is left to explain).
-int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise);
+/// those that beat the noise (penalised > 0), lower the objective below the null model's J_null,
+/// explain at least `min_explained` of the systematic residual (explained_share), and do not end
+/// with their effect off; and none at all when J_null <= J_noise (the base model already fits to
+/// within the seed scatter: nothing is left to explain).
+int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise, double min_explained);
 
 /// Whitened SSR, |r / sd|^2.
 double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise);
