@@ -47,6 +47,16 @@ std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sa
   return out;
 }
 
+SampleSpec sample_spec(const Vec3& hi, double rubber_content, double porosity, std::uint64_t seed) {
+  SampleSpec spec = SampleSpec::from_config(Config());
+  spec.box.hi = hi;
+  spec.rubber_content = rubber_content;
+  spec.porosity = porosity;
+  spec.placement_factor = 0.9;
+  spec.seed = seed;
+  return spec;
+}
+
 std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, std::int64_t id_mul, std::int64_t id_add) {
   std::vector<Simulation::InitialParticle> parts;
   parts.reserve(smp.particles.size());

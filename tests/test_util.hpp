@@ -40,6 +40,10 @@ std::vector<Simulation::InitialParticle> random_packing(const Box& box, int n_sa
                                                         double r_sand_max, double r_rub_min, double r_rub_max,
                                                         std::uint64_t seed, double max_speed = 0.0);
 
+/// The sample spec of the config's defaults in the box [0, hi], with the given rubber mass fraction,
+/// porosity and seed, placed at 0.9 of the radii (a dense, loaded packing once grown).
+SampleSpec sample_spec(const Vec3& hi, double rubber_content, double porosity, std::uint64_t seed);
+
 /// The particles of a generated sample at rest (densities 2620 / 1330 kg/m^3), ids mapped to
 /// id_mul * id + id_add (id_mul > 1 gives non-contiguous ids).
 std::vector<Simulation::InitialParticle> initial_particles(const Sample& smp, std::int64_t id_mul = 1,

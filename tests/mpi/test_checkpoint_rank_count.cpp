@@ -18,12 +18,7 @@ using namespace dem;
 
 TEST(Checkpoint, WrittenOnAnyRankCountReadsBackWithItsChecksum) {
   const Comm world = Comm::world();
-  SampleSpec spec = SampleSpec::from_config(Config());
-  spec.box.hi = Vec3(16e-3, 8e-3, 8e-3);
-  spec.rubber_content = 0.10;
-  spec.porosity = 0.42;
-  spec.placement_factor = 0.9;
-  spec.seed = 7;
+  const SampleSpec spec = test::sample_spec(Vec3(16e-3, 8e-3, 8e-3), 0.10, 0.42, 7);
   const Sample smp = generate_sample(spec);
   const std::vector<Simulation::InitialParticle> parts = test::initial_particles(smp);
   SimSettings s = test::settings(1.0, 1e-4, 0.7);

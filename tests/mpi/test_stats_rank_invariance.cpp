@@ -92,12 +92,7 @@ struct Scenario {
 
 Scenario make_scenario(double scale, std::uint64_t seed) {
   Scenario sc;
-  SampleSpec spec = SampleSpec::from_config(Config());
-  spec.box.hi = Vec3(24e-3, 12e-3, 12e-3) * scale;
-  spec.rubber_content = 0.10;
-  spec.porosity = 0.42;
-  spec.placement_factor = 0.9;
-  spec.seed = seed;
+  const SampleSpec spec = test::sample_spec(Vec3(24e-3, 12e-3, 12e-3) * scale, 0.10, 0.42, seed);
   const Sample smp = generate_sample(spec);
   sc.box = spec.box;
   sc.parts = test::initial_particles(smp, 5, 3);  // non-contiguous ids

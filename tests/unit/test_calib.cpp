@@ -473,16 +473,7 @@ TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
 
 TEST(CalibOptimiser, BobyqaFindsTheMinimumOfABoundedQuadratic) {
   ParamSpace sp;
-  FreeParam a;
-  a.key = "a";
-  a.lo = 1e6;
-  a.hi = 1e9;
-  a.log = true;
-  FreeParam b;
-  b.key = "b";
-  b.lo = 0;
-  b.hi = 1;
-  sp.p = {a, b};
+  sp.p = {FreeParam{"a", 1e6, 1e9, true}, FreeParam{"b", 0, 1, false}};
   auto f = [](const std::vector<double>& x) {
     const double u = std::log10(x[0]) - 7.5, v = x[1] - 0.3;
     return u * u + 4 * v * v;
@@ -498,13 +489,7 @@ TEST(CalibOptimiser, EveryEvaluationIsANewPointAndTheBudgetIsKept) {
   // NLopt asks for the start again after the loop evaluated it: that repeat must not spend the
   // budget (a 6-evaluation confirmation of 3 parameters would otherwise lose one of its probes)
   ParamSpace sp;
-  for (const char* k : {"a", "b", "c"}) {
-    FreeParam p;
-    p.key = k;
-    p.lo = 0;
-    p.hi = 1;
-    sp.p.push_back(p);
-  }
+  for (const char* k : {"a", "b", "c"}) sp.p.push_back(FreeParam{k, 0, 1, false});
   int calls = 0;
   auto f = [&](const std::vector<double>& x) {
     ++calls;
@@ -522,12 +507,7 @@ TEST(CalibOptimiser, TheStartIsEvaluatedAtExactlyTheGivenPoint) {
   // (a different last bit for a log-scale modulus) re-runs a chaotic simulation and can end worse
   // than where it started (the KFS loop: 0.5501 came back as 0.5536).
   ParamSpace sp;
-  FreeParam a;
-  a.key = "E";
-  a.lo = 1e7;
-  a.hi = 1e9;
-  a.log = true;
-  sp.p = {a};
+  sp.p = {FreeParam{"E", 1e7, 1e9, true}};
   double x0 = 0;
   for (double v = 5.854e7; v < 6e7; v += 1234.5)
     if (sp.to_x(sp.to_u({v}))[0] != v) {

@@ -14,12 +14,7 @@ using namespace dem;
 TEST(KernelSimd, SameBitsAsScalar) {
   if (simd_level() == SimdLevel::Scalar)
     GTEST_SKIP() << "no AVX2 on this CPU (or DEM_SIMD=scalar / DEM_NO_SIMD set): only the scalar kernel runs";
-  SampleSpec spec = SampleSpec::from_config(Config());
-  spec.box.hi = Vec3(16e-3, 10e-3, 10e-3);
-  spec.rubber_content = 0.2;
-  spec.porosity = 0.40;
-  spec.placement_factor = 0.9;
-  spec.seed = 3;
+  const SampleSpec spec = test::sample_spec(Vec3(16e-3, 10e-3, 10e-3), 0.2, 0.40, 3);
   const Sample smp = generate_sample(spec);
   const std::vector<Simulation::InitialParticle> parts = test::initial_particles(smp);
   auto run = [&](SimdLevel level) {

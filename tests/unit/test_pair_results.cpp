@@ -26,12 +26,7 @@ struct Outcome {
 };
 
 Outcome simulate(bool store_always, SimdLevel level) {
-  SampleSpec spec = SampleSpec::from_config(Config());
-  spec.box.hi = Vec3(12e-3, 8e-3, 8e-3);
-  spec.rubber_content = 0.2;
-  spec.porosity = 0.40;
-  spec.placement_factor = 0.9;
-  spec.seed = 5;
+  const SampleSpec spec = test::sample_spec(Vec3(12e-3, 8e-3, 8e-3), 0.2, 0.40, 5);
   const Sample smp = generate_sample(spec);
   const std::vector<Simulation::InitialParticle> parts = test::initial_particles(smp);
   set_simd_level(level);
