@@ -10,10 +10,13 @@
 // ghosts, communication volume, memory and the preemptions of each rank in the timed loop, one
 // "key = value" per line (tools/bench/ parses them).
 #include <CLI/CLI.hpp>
+#include <sched.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "dem/config/config.hpp"
@@ -57,6 +60,22 @@ long rss_hwm_kib() { return proc_status("VmHWM:"); }
 /// Times this process was preempted (another task took its core): with one rank per core, each
 /// one makes the other ranks wait at the next synchronisation.
 long preemptions() { return proc_status("nonvoluntary_ctxt_switches:"); }
+/// Time the hypervisor ran something else on this virtual CPU ("steal", /proc/stat, in USER_HZ
+/// ticks), -1 if unreadable. The guest cannot see it as a preemption: the rank simply stops, and
+/// with ranks in lock step every other rank waits for it at the next synchronisation.
+long cpu_steal_ticks(int cpu) {
+  std::ifstream in("/proc/stat");
+  const std::string want = "cpu" + std::to_string(cpu);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.compare(0, want.size() + 1, want + " ") != 0) continue;
+    std::istringstream f(line.substr(want.size()));
+    long v[8] = {0, 0, 0, 0, 0, 0, 0, -1};  // user nice system idle iowait irq softirq steal
+    for (long& x : v) f >> x;
+    return f ? v[7] : -1;
+  }
+  return -1;
+}
 
 }  // namespace
 
@@ -121,11 +140,17 @@ int main(int argc, char** argv) {
     const long rebuilds0 = sim.rebuilds();
     world.barrier();
     const long preempt0 = preemptions();
+    const int cpu0 = sched_getcpu();  // one rank per core (bench.sh binds), so the CPU it starts on
+    const long steal0 = cpu_steal_ticks(cpu0);
     const auto t0 = std::chrono::steady_clock::now();
     for (long k = 0; k < steps; ++k) sim.step(ctrl);
     world.barrier();
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const long preempt = preemptions() - preempt0;
+    const long steal1 = cpu_steal_ticks(cpu0);
+    const double steal_s = steal0 >= 0 && steal1 >= 0 && sched_getcpu() == cpu0
+                               ? static_cast<double>(steal1 - steal0) / static_cast<double>(sysconf(_SC_CLK_TCK))
+                               : -1.0;
     // per-rank figures
     const auto& ps = sim.particles();
     const long n_own = static_cast<long>(ps.n_owned()), n_ghost = static_cast<long>(ps.n_ghost());
@@ -142,9 +167,12 @@ int main(int argc, char** argv) {
     const auto stage_max = world.max(stage);
     // every rank's time of every stage, and its preemptions: rank r in slot r (max over -1 elsewhere)
     const int nst = static_cast<int>(dem::Stage::kCount), nr = world.size();
-    std::vector<double> by_rank(static_cast<std::size_t>((nst + 1) * nr), -1.0);
+    // (then its preemptions, its CPU's steal in seconds, -1 if it moved or /proc/stat is unreadable, its CPU)
+    std::vector<double> by_rank(static_cast<std::size_t>((nst + 3) * nr), -1.0);
     for (int k = 0; k < nst; ++k) by_rank[static_cast<std::size_t>(k * nr + world.rank())] = stage[k];
     by_rank[static_cast<std::size_t>(nst * nr + world.rank())] = static_cast<double>(preempt);
+    by_rank[static_cast<std::size_t>((nst + 1) * nr + world.rank())] = steal_s;
+    by_rank[static_cast<std::size_t>((nst + 2) * nr + world.rank())] = cpu0;
     by_rank = world.max(by_rank);
     const long fwd_bytes = world.sum(sim.domain().stats().forward_bytes);
     const long msgs = world.sum(sim.domain().stats().messages);
@@ -165,8 +193,11 @@ int main(int argc, char** argv) {
                   2 * msgs);
       for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
         std::printf("time_%s = %.4f\n", std::string(dem::kStageNames[k]).c_str(), stage_max[k]);
-      for (int k = 0; k <= nst; ++k) {
-        const std::string key = k < nst ? "rank_time_" + std::string(dem::kStageNames[k]) : "rank_preemptions";
+      for (int k = 0; k < nst + 3; ++k) {
+        const std::string key = k < nst        ? "rank_time_" + std::string(dem::kStageNames[k])
+                                : k == nst     ? std::string("rank_preemptions")
+                                : k == nst + 1 ? std::string("rank_steal_s")
+                                               : std::string("rank_cpu");
         std::printf("%s =", key.c_str());
         for (int r = 0; r < nr; ++r) std::printf(" %.4f", by_rank[static_cast<std::size_t>(k * nr + r)]);
         std::printf("\n");

@@ -13,6 +13,9 @@
 #             PEERS_README.md), the x walls moving in at 0.02 m/s, dt 1e-6 s, skin 0.15 mm.
 #   mix:      the 30 % rubber mixture (Table 1 RC 30 % counts: 18,995 sand + 631 rubber, size
 #             ratio ~3), same box, generated and loaded the same way (MIX=1 prepare.sh).
+#   steal:    every run records each CPU's steal time (/proc/stat: the hypervisor running another
+#             guest on our virtual CPU); summary.md gives each code's stolen share and the 1 -> 2
+#             efficiency with the stolen time taken out. Ranks in lock step all wait for a stolen one.
 #   ceiling:  with 2 in --ranks, each repeat also runs two independent 1-rank copies of ours at once,
 #             one pinned to each core (ours-pair0/1): their summed rate over twice the 1-rank rate is
 #             what this machine allows two processes with no communication at all, the ceiling of
@@ -70,6 +73,10 @@ ours_args() {  # $1 workload, $2 run folder: dem_bench's arguments for the workl
   echo "--packing $2/packing.data --walls $2/walls.txt --steps $STEPS --settle 2000$extra"
 }
 
+steal_ticks() {  # every CPU's steal (/proc/stat, USER_HZ ticks): the time the hypervisor ran something else
+  awk '/^cpu[0-9]/ {printf "%s ", $9} END {print ""}' /proc/stat
+}
+
 run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   local wl="$1" code="$2" np="$3" rep="$4" run="$5" f cmd launch=""
   f="$OUT/${wl}_${code}_np${np}_r${rep}.out"
@@ -87,24 +94,30 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   esac
   echo "command = $cmd" > "$f"
   echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
+  echo "clk_tck = $(getconf CLK_TCK)" >> "$f"
+  echo "steal_ticks_before = $(steal_ticks)" >> "$f"
   # shellcheck disable=SC2086
   ( cd "$run" && /usr/bin/time -v $cmd ) >> "$f" 2>&1 || echo "[bench] $code np$np failed: see $f" >&2
+  echo "steal_ticks_after = $(steal_ticks)" >> "$f"
   printf '[bench] %-8s %-12s np%s repeat %s done\n' "$wl" "$code" "$np" "$rep"
 }
 
 run_pair() {  # $1 workload, $2 repeat, $3 run folder: two independent 1-rank copies at once
-  local wl="$1" rep="$2" run="$3" c pids=""
+  local wl="$1" rep="$2" run="$3" c pids="" before
+  before="$(steal_ticks)"
   for c in 0 1; do
     local f="$OUT/${wl}_ours-pair${c}_np1_r${rep}.out"
     local cmd="taskset -c $c $BENCH $(ours_args "$wl" "$run")"
     echo "command = $cmd" > "$f"
     echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
+    printf 'clk_tck = %s\nsteal_ticks_before = %s\n' "$(getconf CLK_TCK)" "$before" >> "$f"
     # shellcheck disable=SC2086
     ( cd "$run" && /usr/bin/time -v $cmd ) >> "$f" 2>&1 &
     pids="$pids $!"
   done
   # shellcheck disable=SC2086
   wait $pids || echo "[bench] ours-pair failed: see $OUT/${wl}_ours-pair*_np1_r${rep}.out" >&2
+  for c in 0 1; do echo "steal_ticks_after = $(steal_ticks)" >> "$OUT/${wl}_ours-pair${c}_np1_r${rep}.out"; done
   printf '[bench] %-8s %-12s np1 repeat %s done\n' "$wl" "ours-pair x2" "$rep"
 }
 

@@ -50,7 +50,39 @@ def parse(path):
         r["t_comm_avg"] = float(m2.group(1)) if m2 else None
     r["steps"] = steps = int(re.search(r"(?:--steps|nsteps) (\d+)", txt).group(1))
     r["ps"] = r["n"] * steps / r["loop_s"]
+    parse_steal(txt, r)
     return r
+
+
+def parse_steal(txt, r):
+    """Stolen shares (bench.sh since 2026-12-18): r["steal_cpu"] = each CPU's stolen fraction of the
+    run's wall time; for ours also r["rank_steal"] = each rank's stolen seconds in the timed steps.
+    r["stolen"] = the share of the timed loop lost to steal: one rank, its CPU's share (a peer's
+    CPU is not known: the mean over the CPUs); several ranks in lock step, (lower, upper) bounds on
+    the share in which some rank was stolen: the largest single share and the sum of them."""
+    b = re.search(r"^steal_ticks_before = (.*)$", txt, re.M)
+    a = re.search(r"^steal_ticks_after = (.*)$", txt, re.M)
+    el = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\S+)", txt)
+    hz = re.search(r"^clk_tck = (\d+)$", txt, re.M)
+    if b and a and el and hz:
+        secs = 0.0
+        for part in el.group(1).split(":"):
+            secs = 60 * secs + float(part)
+        d = [(int(y) - int(x)) / int(hz.group(1)) for x, y in zip(b.group(1).split(), a.group(1).split())]
+        r["steal_cpu"] = [x / secs for x in d] if secs > 0 else None
+    m = re.search(r"^rank_steal_s = (.*)$", txt, re.M)
+    c = re.search(r"^rank_cpu = (.*)$", txt, re.M)
+    if m and all(float(x) >= 0 for x in m.group(1).split()):
+        sh = [float(x) / r["loop_s"] for x in m.group(1).split()]
+        r["rank_steal"] = [float(x) for x in m.group(1).split()]
+        r["stolen"] = (sh[0], sh[0]) if len(sh) == 1 else (max(sh), min(1.0, sum(sh)))
+    elif r.get("steal_cpu"):
+        f = r["steal_cpu"]
+        if r["np"] == 1:
+            r["stolen"] = (statistics.mean(f), statistics.mean(f))
+        else:
+            top = sorted(f, reverse=True)[:r["np"]]
+            r["stolen"] = (top[0], min(1.0, sum(top)))
 
 
 def med(xs):
@@ -114,6 +146,18 @@ def main():
                 b2 = max(r["ps"] for r in groups[(wl, c, 2)])
                 lines.append(f"- parallel efficiency 1 -> 2 ranks, {c}: {100 * p2 / (2 * p1):.1f} % (speed-up {p2 / p1:.2f}; "
                              f"best runs: {100 * b2 / (2 * b1):.1f} %)")
+        # the hypervisor's steal: the efficiency with the stolen time taken out of both runs
+        for c in codes:
+            g1, g2 = groups.get((wl, c, 1), []), groups.get((wl, c, 2), [])
+            if g1 and g2 and all(r.get("stolen") for r in g1 + g2):
+                s1 = med([r["stolen"][0] for r in g1])
+                q1 = med([r["ps"] / (1 - r["stolen"][0]) for r in g1])
+                lo = med([r["ps"] / (1 - r["stolen"][0]) for r in g2])
+                hi = med([r["ps"] / (1 - r["stolen"][1]) for r in g2])
+                lines.append(f"- stolen by the hypervisor, {c}: {100 * s1:.1f} % of the 1-rank loop, "
+                             f"{100 * med([r['stolen'][0] for r in g2]):.1f}-{100 * med([r['stolen'][1] for r in g2]):.1f} % of the "
+                             f"2-rank loop (some rank stolen); efficiency with it taken out: "
+                             f"{100 * lo / (2 * q1):.1f}-{100 * hi / (2 * q1):.1f} %")
         # machine ceiling: two independent 1-rank copies at once (bench.sh run_pair), per repeat
         pair = {}
         for k, g in groups.items():
@@ -150,15 +194,17 @@ def main():
             multi = [r for k in ours_keys if k[2] > 1 for r in groups[k] if r.get("rt_comm")]
             if multi:
                 lines += ["Each rank of the multi-rank runs (seconds in the timed steps; preempted = times another "
-                          "task took the rank's core, each one a wait for the other ranks at the next synchronisation):",
-                          "", "| run | rank | contacts | walls | integrate | ghosts | comm | preempted |",
-                          "|---|---|---|---|---|---|---|---|"]
+                          "task of this guest took the rank's core; stolen = seconds the hypervisor ran something else on "
+                          "the rank's virtual CPU; the other ranks wait for either at the next synchronisation):",
+                          "", "| run | rank | contacts | walls | integrate | ghosts | comm | preempted | stolen s |",
+                          "|---|---|---|---|---|---|---|---|---|"]
                 for r in sorted(multi, key=lambda r: (r["code"], r["np"], r["rep"])):
                     for q in range(r["np"]):
                         cells = " | ".join(f"{r['rt_' + s][q]:.2f}" if r.get("rt_" + s) else "–"
                                            for s in ("contacts", "walls", "integrate", "ghosts", "comm"))
                         pre = f"{r['preempt'][q]:.0f}" if r.get("preempt") else "–"
-                        lines.append(f"| {r['code']} np{r['np']} r{r['rep']} | {q} | {cells} | {pre} |")
+                        sto = f"{r['rank_steal'][q]:.2f}" if r.get("rank_steal") else "–"
+                        lines.append(f"| {r['code']} np{r['np']} r{r['rep']} | {q} | {cells} | {pre} | {sto} |")
                 lines.append("")
     md = "\n".join(lines) + "\n"
     open(os.path.join(out, "summary.md"), "w").write(md)
