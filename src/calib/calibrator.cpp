@@ -36,6 +36,7 @@ struct Ctx {
   int maxeval;
   std::exception_ptr error;  ///< an exception of the objective, re-thrown after NLopt returns
   std::vector<std::pair<std::vector<double>, double>> seen;  ///< (u, J) of every evaluated point
+  std::vector<double> best_u;  ///< u of the best point (where a restart begins)
 };
 double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   Ctx& c = *static_cast<Ctx*>(d);
@@ -57,6 +58,7 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   if (c.r->evals == 0 || J < c.r->J) {
     c.r->J = J;
     c.r->x = x;
+    c.best_u = u;
   }
   ++c.r->evals;
   if (c.r->evals >= c.maxeval) throw nlopt::forced_stop();
@@ -74,12 +76,14 @@ void trampoline_start(const std::vector<double>& x0, const std::vector<double>& 
   c.r->trace_J.push_back(J);
   c.r->J = J;
   c.r->x = x;
+  c.best_u = u;
   ++c.r->evals;
 }
 }  // namespace
 
 OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
-                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end) {
+                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end,
+                          bool restart) {
   OptResult r;
   const std::size_t n = space.size();
   if (n == 0) {
@@ -95,7 +99,7 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
   // The start itself is evaluated first and competes for the best point: NLopt's BOBYQA moves a start
   // that lies closer than rho_begin to a bound before its first evaluation, and a recalibration must
   // never end worse than the point it started from.
-  Ctx c{&f, &space, &r, maxeval, nullptr, {}};
+  Ctx c{&f, &space, &r, maxeval, nullptr, {}, {}};
   {
     trampoline_start(x0, u, c);
     if (r.evals >= maxeval) {
@@ -104,27 +108,39 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
     }
   }
   const double rb = std::min(rho_begin, 0.49);
-  nlopt::opt o(nlopt::LN_BOBYQA, static_cast<unsigned>(n));
-  o.set_lower_bounds(std::vector<double>(n, 0.0));
-  o.set_upper_bounds(std::vector<double>(n, 1.0));
-  o.set_min_objective(trampoline, &c);
-  o.set_initial_step(rb);
-  o.set_xtol_abs(rho_end);
-  o.set_maxeval(maxeval + 1);  // our own counter stops it first (forced_stop) so the last point counts
-  double fval = 0;
-  try {
-    const nlopt::result res = o.optimize(u, fval);
-    r.status = res == nlopt::XTOL_REACHED ? "converged (trust radius reached rho_end)" : "stopped (code " + std::to_string(static_cast<int>(res)) + ")";
-  } catch (const nlopt::forced_stop&) {
-    r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
-  } catch (const nlopt::roundoff_limited&) {
-    r.status = "stopped: roundoff limited";
-  } catch (const Error&) {
-    throw;  // a library error inside the objective (bad input) is not an optimiser outcome
-  } catch (const std::exception& e) {
-    r.status = std::string("stopped: ") + e.what();
+  const int fresh = static_cast<int>(2 * n + 1);  // evaluations a new quadratic model needs (the best is memoised)
+  for (;;) {
+    nlopt::opt o(nlopt::LN_BOBYQA, static_cast<unsigned>(n));
+    o.set_lower_bounds(std::vector<double>(n, 0.0));
+    o.set_upper_bounds(std::vector<double>(n, 1.0));
+    o.set_min_objective(trampoline, &c);
+    o.set_initial_step(rb);
+    o.set_xtol_abs(rho_end);
+    o.set_maxeval(maxeval + 1);  // our own counter stops it first (forced_stop) so the last point counts
+    double fval = 0;
+    bool converged = false;
+    const double J_before = r.J;
+    try {
+      const nlopt::result res = o.optimize(u, fval);
+      converged = res == nlopt::XTOL_REACHED || res == nlopt::SUCCESS;
+      r.status = res == nlopt::XTOL_REACHED ? "converged (trust radius reached rho_end)" : "stopped (code " + std::to_string(static_cast<int>(res)) + ")";
+    } catch (const nlopt::forced_stop&) {
+      r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
+    } catch (const nlopt::roundoff_limited&) {
+      r.status = "stopped: roundoff limited";
+    } catch (const Error&) {
+      throw;  // a library error inside the objective (bad input) is not an optimiser outcome
+    } catch (const std::exception& e) {
+      r.status = std::string("stopped: ") + e.what();
+    }
+    if (c.error) std::rethrow_exception(c.error);
+    // a restart only after a run that converged, improved on where it began (a run that found
+    // nothing better would only repeat itself around the same point) and left room for a new model
+    if (!restart || !converged || maxeval - r.evals < fresh || !(r.J < J_before)) break;
+    u = c.best_u;
+    ++r.restarts;
   }
-  if (c.error) std::rethrow_exception(c.error);
+  if (r.restarts > 0) r.status += " after " + std::to_string(r.restarts) + " restart(s)";
   if (r.evals == 0) throw Error("BOBYQA made no evaluation (" + r.status + ")");
   return r;
 }

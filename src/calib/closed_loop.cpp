@@ -506,7 +506,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     };
     log("stage " + st.name + ": BOBYQA over " + std::to_string(sp.size()) + " parameter(s) on " +
         std::to_string(st.tests.size()) + " test(s), at most " + std::to_string(maxeval) + " evaluations");
-    const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, rho_begin, std::min(cc_.rho_end, 0.5 * rho_begin));
+    const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, rho_begin, std::min(cc_.rho_end, 0.5 * rho_begin), cc_.restart);
     for (std::size_t i = 0; i < r.x.size(); ++i) {
       if (sp.p[i].key.rfind("effect:", 0) == 0)
         m.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = r.x[i];
@@ -532,6 +532,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     s["best"] = r.x;
     s["J_best"] = r.J;
     s["evals"] = r.evals;
+    s["restarts"] = r.restarts;
     s["status"] = r.status;
     Json tr = Json::array();
     for (std::size_t i = 0; i < r.trace_J.size(); ++i) {

@@ -12,7 +12,7 @@
    error before and after is printed (and must not grow).
 
   undeclared_effect.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml \
-      --effect platen [--value 0.5] --work DIR [--np 2]
+      --effect platen [--value 0.5] --work DIR [--np 2] [--set calibration.maxeval=16 ...]
 """
 import argparse
 import csv
@@ -37,6 +37,27 @@ def run(cmd, env):
     return p.stdout
 
 
+def set_keys(text, sets):
+    """The config text with each SECTION.KEY=VALUE of `sets` replacing that key's line in [SECTION],
+    or added there if the file leaves it at its default (a budget or seed study on the same
+    synthetic data); exits if the section is not there."""
+    for kv in sets:
+        key, sep, value = kv.partition("=")
+        sec, dot, name = key.strip().rpartition(".")
+        if not sep or not dot:
+            sys.exit(f"FAIL: --set {kv!r}: want SECTION.KEY=VALUE")
+        m = re.search(rf"^\[{re.escape(sec)}\]\s*$(.*?)(?=^\[|\Z)", text, re.M | re.S)
+        if not m:
+            sys.exit(f"FAIL: --set {kv!r}: no [{sec}] section in the config")
+        line = f"{name} = {value.strip()}"
+        body, n = re.subn(rf"^{re.escape(name)}\s*=.*$", line, m.group(1), count=1, flags=re.M)
+        if n == 0:
+            body = "\n" + line + m.group(1)  # a key the file leaves at its default
+        text = text[:m.start(1)] + body + text[m.end(1):]
+        tomllib.loads(text)  # still TOML
+    return text
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--exe", required=True)
@@ -51,6 +72,9 @@ def main():
     ap.add_argument("--keep-cache", action="store_true", help="reuse <work>/cache (development)")
     ap.add_argument("--candidates", default="",
                     help="comma-separated candidate effects replacing the config's diagnosis.candidates (the study)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="set one key of the loop's config (not the synthesis'), e.g. calibration.restart=true; "
+                         "its [SECTION] must be in the config file (repeatable)")
     a = ap.parse_args()
 
     cache = os.path.join(a.work, "cache")
@@ -80,7 +104,7 @@ def main():
     if a.value is not None:
         extra += f'values = {{ "{a.param}" = {a.value} }}\n'
     open(syn_cfg, "w").write(text.rstrip() + "\n" + extra)
-    open(loop_cfg, "w").write(text)
+    open(loop_cfg, "w").write(set_keys(text, a.set))
 
     mpi = [a.mpiexec, "-n", str(a.np), "--oversubscribe"] if a.np > 1 else []
     data = os.path.join(a.work, "data")

@@ -523,6 +523,33 @@ TEST(CalibOptimiser, TheStartIsEvaluatedAtExactlyTheGivenPoint) {
   EXPECT_EQ(r.x[0], x0);
 }
 
+TEST(CalibOptimiser, ARestartSpendsTheRestOfTheBudgetFromTheBestPoint) {
+  // A quadratic bowl under a ripple (the DEM objective's chaotic scatter makes such false minima):
+  // one BOBYQA run converges in a dip long before its budget; with restart it starts again from its best point,
+  // never re-evaluates a point, keeps the budget, and ends no worse (here: better).
+  ParamSpace sp;
+  sp.p = {FreeParam{"a", 0, 1, false}, FreeParam{"b", 0, 1, false}};
+  auto f = [](const std::vector<double>& x) {
+    const double q = (x[0] - 0.31) * (x[0] - 0.31) + 2 * (x[1] - 0.64) * (x[1] - 0.64);
+    return q + 0.02 * std::sin(40 * x[0]) * std::cos(36 * x[1]);  // dips ~0.1 apart, the trust radius's scale
+  };
+  const int budget = 40;
+  const OptResult one = minimize_bobyqa(f, sp, {0.8, 0.2}, budget, 0.15, 0.02, false);
+  ASSERT_LT(one.evals, budget - 5) << "one run used its budget: nothing to restart (the test would not test)";
+  EXPECT_EQ(one.restarts, 0);
+  const OptResult re = minimize_bobyqa(f, sp, {0.8, 0.2}, budget, 0.15, 0.02, true);
+  EXPECT_GE(re.restarts, 1);
+  EXPECT_GT(re.evals, one.evals);
+  EXPECT_LE(re.evals, budget);
+  EXPECT_LE(re.J, one.J);
+  EXPECT_LT(re.J, one.J) << "the restarts found nothing better";
+  // the first run is the same run: the restart only continues it
+  for (int i = 0; i < one.evals; ++i) EXPECT_EQ(re.trace_x[i], one.trace_x[i]) << "evaluation " << i;
+  for (std::size_t i = 0; i < re.trace_x.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) EXPECT_NE(re.trace_x[i], re.trace_x[j]) << "points " << j << " and " << i;
+  EXPECT_NE(re.status.find("restart"), std::string::npos) << re.status;
+}
+
 // ---------------------------------------------------------------- config
 
 TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {

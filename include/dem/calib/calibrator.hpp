@@ -22,6 +22,7 @@ struct OptResult {
   std::vector<double> x;   ///< best point (parameter units)
   double J = 0;            ///< objective there
   int evals = 0;
+  int restarts = 0;        ///< fresh trust regions started from the best point (restart = true)
   std::string status;
   std::vector<std::vector<double>> trace_x;  ///< every evaluated point
   std::vector<double> trace_J;
@@ -29,7 +30,14 @@ struct OptResult {
 
 /// Minimise f over the box of `space`, starting at x0, with at most maxeval evaluations; rho_begin
 /// and rho_end are BOBYQA's first and last trust radii in normalised coordinates.
+/// With `restart`, a BOBYQA that converges (its trust radius down to rho_end) while at least 2n+1
+/// evaluations of the budget remain starts again from the best point so far with a fresh trust
+/// radius rho_begin, until the budget is used or a run ends without improving the best point.
+/// On a DEM objective, whose chaotic scatter (~0.5 % in J for a 1e-16 change of a parameter) builds
+/// false local minima at the scale of the trust radius, one BOBYQA run often stops after 6-8 of its
+/// budget; the restart spends the rest around the best point (calibration.restart).
 OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
-                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end);
+                          const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end,
+                          bool restart = false);
 
 }  // namespace dem::calib
