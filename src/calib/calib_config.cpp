@@ -131,7 +131,7 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.rho_begin = as_num(v, "calibration.rho_begin"); range(c.rho_begin, 0, 0.5, "calibration.rho_begin", true); }},
       {"calibration.rho_end", "0.01", "BOBYQA final trust radius (normalised)",
        [](CalibConfig& c, const toml::value& v) { c.rho_end = as_num(v, "calibration.rho_end"); range(c.rho_end, 0, 0.5, "calibration.rho_end", true); }},
-      {"calibration.restart", "false", "a BOBYQA stage that converges (trust radius at rho_end) with 2n+1 or more "
+      {"calibration.restart", "true", "a BOBYQA stage that converges (trust radius at rho_end) with 2n+1 or more "
                                        "evaluations of its budget left, after improving on its start, starts again from "
                                        "its best point with a fresh trust radius (every stage: calibration, confirmation, "
                                        "null refit, recalibration)",

@@ -58,7 +58,7 @@ struct CalibConfig {
   std::vector<long> seeds = {1};
   int maxeval = 20;
   double rho_begin = 0.15, rho_end = 0.01;
-  bool restart = false;            ///< a BOBYQA that converges early starts again from its best point
+  bool restart = true;             ///< a BOBYQA that converges early starts again from its best point
   std::vector<FreeParam> params;   ///< explicit [[calibration.param]] entries
   std::vector<CalibStage> stages;  ///< explicit [[calibration.stage]] entries (default: automatic)
   // [diagnosis]
