@@ -75,6 +75,9 @@ def main():
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="set one key of the loop's config (not the synthesis'), e.g. calibration.restart=true; "
                          "its [SECTION] must be in the config file (repeatable)")
+    ap.add_argument("--protocol", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="set one key of BOTH the synthesis' and the loop's config: a change of the lab protocol "
+                         "or material, e.g. solver.sample.rubber_content_pct=30 (repeatable)")
     a = ap.parse_args()
 
     cache = os.path.join(a.work, "cache")
@@ -88,7 +91,7 @@ def main():
     env = dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                OMPI_MCA_rmaps_base_oversubscribe="1")
 
-    text = open(a.config).read()
+    text = set_keys(open(a.config).read(), a.protocol)
     if re.search(r"^\s*effect\s*=", text, re.M):
         sys.exit("FAIL: the shared config must not name the effect (the script adds it for the synthesis only)")
     if not text.rstrip().splitlines()[-1:] or "[synthesize]" not in text:
