@@ -7,8 +7,8 @@
 // The workload of ../shared/peers: the x walls move inward at --platen-speed each, the lateral
 // walls stand still; Table 2 contact parameters (config defaults, --set to change) and PFC local
 // damping. Prints particle-steps/s, time per stage (slowest rank, and every rank's), imbalance,
-// ghosts, communication volume, memory and the preemptions of each rank in the timed loop, one
-// "key = value" per line (tools/bench/ parses them).
+// ghosts, communication volume, memory, and the preemptions and stolen (hypervisor) time of each
+// rank in the timed loop, one "key = value" per line (tools/bench/ parses them).
 #include <CLI/CLI.hpp>
 #include <sched.h>
 #include <unistd.h>

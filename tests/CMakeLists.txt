@@ -138,6 +138,9 @@ add_test(NAME calib_bad_input
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/calib_bad_input.py
           --exe $<TARGET_FILE:dem_calibrate> --work ${CMAKE_CURRENT_BINARY_DIR}/calib_bad_input)
 set_tests_properties(calib_bad_input PROPERTIES LABELS "badinput;calibration" ENVIRONMENT "${DEM_REG_ENV}")
+add_test(NAME calib_study_options
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/study_options.py)
+set_tests_properties(calib_study_options PROPERTIES LABELS "unit")
 add_test(NAME calib_undeclared_cohesion
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
           --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2
