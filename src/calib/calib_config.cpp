@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "dem/config/config.hpp"
 #include "dem/core/error.hpp"
 
 namespace dem::calib {
@@ -270,6 +271,7 @@ CalibConfig CalibConfig::from_file(const std::string& path) {
 
 CalibConfig CalibConfig::from_string(const std::string& text, const std::string& origin) {
   CalibConfig c;
+  check_toml_text(text, origin);
   toml::value root;
   try {
     std::istringstream in(text);

@@ -169,6 +169,48 @@ void flatten(const toml::value& t, const std::string& prefix, std::vector<std::p
   }
 }
 
+/// The line (1-based) of byte k.
+std::size_t line_of(const std::string& text, std::size_t k) {
+  return 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(k), '\n'));
+}
+
+/// Well-formed UTF-8 (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF).
+void check_utf8(const std::string& text, const std::string& origin) {
+  const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+  const std::size_t n = text.size();
+  for (std::size_t k = 0; k < n;) {
+    const unsigned c = b[k];
+    std::size_t len = 0;
+    unsigned lo = 0x80, hi = 0xBF;  // the allowed range of the first continuation byte
+    if (c < 0x80) {
+      ++k;
+      continue;
+    } else if (c >= 0xC2 && c <= 0xDF) {
+      len = 1;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 2;
+      if (c == 0xE0) lo = 0xA0;
+      if (c == 0xED) hi = 0x9F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 3;
+      if (c == 0xF0) lo = 0x90;
+      if (c == 0xF4) hi = 0x8F;
+    }
+    bool ok = len > 0 && k + len < n;  // its continuation bytes are all in the text
+    for (std::size_t j = 1; ok && j <= len; ++j) {
+      const unsigned d = b[k + j];
+      ok = j == 1 ? (d >= lo && d <= hi) : (d >= 0x80 && d <= 0xBF);
+    }
+    if (!ok) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", c);
+      throw InputError(origin + ": line " + std::to_string(line_of(text, k)) + ": byte " + hex +
+                       " begins no valid UTF-8 character (a TOML file must be UTF-8)");
+    }
+    k += len + 1;
+  }
+}
+
 /// toml11 parses arrays and inline tables recursively: refuse nesting deeper than any key needs
 /// (a table is 2 deep) before it can exhaust the stack (found by tests/fuzz, fuzz_config_toml).
 constexpr int kMaxNesting = 16;
@@ -228,6 +270,11 @@ std::string toml_quote(const std::string& s) {
 
 }  // namespace
 
+void check_toml_text(const std::string& text, const std::string& origin) {
+  check_utf8(text, origin);
+  check_nesting(text, origin);
+}
+
 std::string to_toml_value(const ConfigValue& v) {
   std::ostringstream o;
   o << std::setprecision(15);
@@ -268,7 +315,7 @@ Config::Config() {
 
 Config Config::from_string(const std::string& text, const std::string& origin) {
   Config c;
-  check_nesting(text, origin);
+  check_toml_text(text, origin);
   toml::value root;
   try {
     std::istringstream in(text);
@@ -327,7 +374,7 @@ void Config::set_override(const std::string& a) {
   if (k->kind == ValueKind::String && !val.empty() && val.front() != '"' && val.front() != '\'') {
     val = toml_quote(val);
   }
-  check_nesting(val, origin);
+  check_toml_text(val, origin);
   toml::value root;
   try {
     std::istringstream in("v = " + val);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "dem/calib/calib_config.hpp"
 #include "dem/config/config.hpp"
 #include "dem/core/error.hpp"
 #include "dem/io/timeseries.hpp"
@@ -172,6 +173,27 @@ TEST(Health, TimeSeriesRecordRejectsBadSizes) {
   std::vector<char> trailing = b;
   trailing.push_back(0);
   EXPECT_THROW(TimeSeries::from_bytes(trailing), InputError);
+}
+
+TEST(Health, ConfigTextMustBeUtf8) {
+  // toml11 3.7 read past the end of its buffer on these (fuzz_config_toml): a truncated two-byte
+  // sequence in a literal string, and the same at the very end of the text
+  for (const std::string bad : {std::string("'\xd7'"), std::string("[output]\ndir = '\xd7'\n"), std::string("a = 1 # \xe2\x82"),
+                                std::string("x = \"\xc0\xaf\""), std::string("x = \"\xed\xa0\x80\""), std::string("x = \"\xf4\x90\x80\x80\"")}) {
+    try {
+      (void)Config::from_string(bad, "t.toml");
+      ADD_FAILURE() << "accepted non-UTF-8 text of " << bad.size() << " bytes";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("UTF-8"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("t.toml: line "), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(calib::CalibConfig::from_string("'\xd7'", "c.toml"), InputError);
+  Config c;
+  EXPECT_THROW(c.set_override("output.dir='\xd7'"), InputError);
+  // well-formed UTF-8 of every length is read: 2 (σ), 3 (€) and 4 bytes (U+1F600)
+  const Config ok = Config::from_string("# σ3 = 100 kPa\n[output]\ndir = \"σ€\xf0\x9f\x98\x80\"\n");
+  EXPECT_EQ(ok.get_string("output.dir"), "σ€\xf0\x9f\x98\x80");
 }
 
 TEST(Health, ConfigNestingAndStringRoundTrip) {

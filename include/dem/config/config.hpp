@@ -40,6 +40,12 @@ struct ConfigKey {
 /// The schema: every key the solver knows, in a fixed order (also the order of --print-config).
 const std::vector<ConfigKey>& config_schema();
 
+/// Refuse, with an InputError naming the line, what toml11 must not be given: text that is not
+/// UTF-8 (TOML requires UTF-8; toml11 3.7 reads past the end of its buffer on a truncated UTF-8
+/// sequence, e.g. the 3 bytes ' 0xd7 ', found by tests/fuzz fuzz_config_toml) and arrays or inline
+/// tables nested deeper than 16 levels (toml11 recurses). Every TOML text goes through it first.
+void check_toml_text(const std::string& text, const std::string& origin);
+
 class Config {
  public:
   /// All defaults.
