@@ -165,14 +165,18 @@ int main(int argc, char** argv) {
     for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
       stage[k] = sim.timers().get(static_cast<dem::Stage>(k));
     const auto stage_max = world.max(stage);
-    // every rank's time of every stage, and its preemptions: rank r in slot r (max over -1 elsewhere)
-    const int nst = static_cast<int>(dem::Stage::kCount), nr = world.size();
-    // (then its preemptions, its CPU's steal in seconds, -1 if it moved or /proc/stat is unreadable, its CPU)
-    std::vector<double> by_rank(static_cast<std::size_t>((nst + 3) * nr), -1.0);
-    for (int k = 0; k < nst; ++k) by_rank[static_cast<std::size_t>(k * nr + world.rank())] = stage[k];
-    by_rank[static_cast<std::size_t>(nst * nr + world.rank())] = static_cast<double>(preempt);
-    by_rank[static_cast<std::size_t>((nst + 1) * nr + world.rank())] = steal_s;
-    by_rank[static_cast<std::size_t>((nst + 2) * nr + world.rank())] = cpu0;
+    // every rank's row of figures (its stage times, preemptions, its CPU's steal in seconds, -1 if
+    // it moved or /proc/stat is unreadable, and its CPU), gathered as row k in slots k*nr + rank
+    // (max over -1 elsewhere)
+    std::vector<std::string> row_keys;
+    for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
+      row_keys.push_back("rank_time_" + std::string(dem::kStageNames[k]));
+    row_keys.insert(row_keys.end(), {"rank_preemptions", "rank_steal_s", "rank_cpu"});
+    std::vector<double> row = stage;
+    row.insert(row.end(), {static_cast<double>(preempt), steal_s, static_cast<double>(cpu0)});
+    const std::size_t nr = static_cast<std::size_t>(world.size());
+    std::vector<double> by_rank(row.size() * nr, -1.0);
+    for (std::size_t k = 0; k < row.size(); ++k) by_rank[k * nr + static_cast<std::size_t>(world.rank())] = row[k];
     by_rank = world.max(by_rank);
     const long fwd_bytes = world.sum(sim.domain().stats().forward_bytes);
     const long msgs = world.sum(sim.domain().stats().messages);
@@ -193,13 +197,9 @@ int main(int argc, char** argv) {
                   2 * msgs);
       for (int k = 0; k < static_cast<int>(dem::Stage::kCount); ++k)
         std::printf("time_%s = %.4f\n", std::string(dem::kStageNames[k]).c_str(), stage_max[k]);
-      for (int k = 0; k < nst + 3; ++k) {
-        const std::string key = k < nst        ? "rank_time_" + std::string(dem::kStageNames[k])
-                                : k == nst     ? std::string("rank_preemptions")
-                                : k == nst + 1 ? std::string("rank_steal_s")
-                                               : std::string("rank_cpu");
-        std::printf("%s =", key.c_str());
-        for (int r = 0; r < nr; ++r) std::printf(" %.4f", by_rank[static_cast<std::size_t>(k * nr + r)]);
+      for (std::size_t k = 0; k < row_keys.size(); ++k) {
+        std::printf("%s =", row_keys[k].c_str());
+        for (std::size_t r = 0; r < nr; ++r) std::printf(" %.4f", by_rank[k * nr + r]);
         std::printf("\n");
       }
       std::printf("rss_max_rank_kib = %ld\nrss_sum_kib = %ld\nbytes_per_particle = %.1f\n", hwm_max, hwm_sum,

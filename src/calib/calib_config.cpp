@@ -12,7 +12,7 @@
 #include <set>
 #include <sstream>
 
-#include "dem/config/config.hpp"
+#include "dem/config/toml_text.hpp"
 #include "dem/core/error.hpp"
 
 namespace dem::calib {
@@ -271,14 +271,7 @@ CalibConfig CalibConfig::from_file(const std::string& path) {
 
 CalibConfig CalibConfig::from_string(const std::string& text, const std::string& origin) {
   CalibConfig c;
-  check_toml_text(text, origin);
-  toml::value root;
-  try {
-    std::istringstream in(text);
-    root = toml::parse(in, origin);
-  } catch (const std::exception& e) {
-    throw InputError(origin + ": not valid TOML: " + e.what());
-  }
+  const toml::value root = parse_toml_text(text, origin);
   for (const auto& [sec, val] : root.as_table()) {
     if (sec == "solver") {
       if (!val.is_table()) throw InputError(origin + ": [solver] must be a table");

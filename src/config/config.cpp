@@ -1,4 +1,5 @@
 #include "dem/config/config.hpp"
+#include "dem/config/toml_text.hpp"
 
 #include <toml.hpp>
 
@@ -313,16 +314,19 @@ Config::Config() {
   for (const auto& k : config_schema()) values_[k.key] = k.def;
 }
 
-Config Config::from_string(const std::string& text, const std::string& origin) {
-  Config c;
+toml::value parse_toml_text(const std::string& text, const std::string& origin) {
   check_toml_text(text, origin);
-  toml::value root;
   try {
     std::istringstream in(text);
-    root = toml::parse(in, origin);
+    return toml::parse(in, origin);
   } catch (const std::exception& e) {
     throw InputError(origin + ": not valid TOML: " + std::string(e.what()));
   }
+}
+
+Config Config::from_string(const std::string& text, const std::string& origin) {
+  Config c;
+  const toml::value root = parse_toml_text(text, origin);
   std::vector<std::pair<std::string, toml::value>> items;
   flatten(root, "", items);
   for (const auto& [key, val] : items) {

@@ -77,6 +77,11 @@ steal_ticks() {  # every CPU's steal (/proc/stat, USER_HZ ticks): the time the h
   awk '/^cpu[0-9]/ {printf "%s ", $9} END {print ""}' /proc/stat
 }
 
+header() {  # $1 output file, $2 command, $3 steal ticks before: the lines every run's output begins with
+  { echo "command = $2"; echo "load = $(cut -d' ' -f1 /proc/loadavg)"; echo "clk_tck = $(getconf CLK_TCK)"
+    echo "steal_ticks_before = $3"; } > "$1"
+}
+
 run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
   local wl="$1" code="$2" np="$3" rep="$4" run="$5" f cmd launch=""
   f="$OUT/${wl}_${code}_np${np}_r${rep}.out"
@@ -92,10 +97,7 @@ run_one() {  # $1 workload, $2 code, $3 ranks, $4 repeat, $5 run folder
     liggghts) cmd="$launch liggghts -in $PEERDIR/liggghts/bench.lgt -var run $run -var dir $PEERDIR/liggghts -var nsteps $STEPS -log none" ;;
     lammps) cmd="$launch lmp -in $PEERDIR/lammps/bench.lmp -var run $run -var dir $PEERDIR/lammps -var nsteps $STEPS -log none" ;;
   esac
-  echo "command = $cmd" > "$f"
-  echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
-  echo "clk_tck = $(getconf CLK_TCK)" >> "$f"
-  echo "steal_ticks_before = $(steal_ticks)" >> "$f"
+  header "$f" "$cmd" "$(steal_ticks)"
   # shellcheck disable=SC2086
   ( cd "$run" && /usr/bin/time -v $cmd ) >> "$f" 2>&1 || echo "[bench] $code np$np failed: see $f" >&2
   echo "steal_ticks_after = $(steal_ticks)" >> "$f"
@@ -108,9 +110,7 @@ run_pair() {  # $1 workload, $2 repeat, $3 run folder: two independent 1-rank co
   for c in 0 1; do
     local f="$OUT/${wl}_ours-pair${c}_np1_r${rep}.out"
     local cmd="taskset -c $c $BENCH $(ours_args "$wl" "$run")"
-    echo "command = $cmd" > "$f"
-    echo "load = $(cut -d' ' -f1 /proc/loadavg)" >> "$f"
-    printf 'clk_tck = %s\nsteal_ticks_before = %s\n' "$(getconf CLK_TCK)" "$before" >> "$f"
+    header "$f" "$cmd" "$before"
     # shellcheck disable=SC2086
     ( cd "$run" && /usr/bin/time -v $cmd ) >> "$f" 2>&1 &
     pids="$pids $!"

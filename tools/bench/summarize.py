@@ -71,10 +71,10 @@ def parse_steal(txt, r):
         d = [(int(y) - int(x)) / int(hz.group(1)) for x, y in zip(b.group(1).split(), a.group(1).split())]
         r["steal_cpu"] = [x / secs for x in d] if secs > 0 else None
     m = re.search(r"^rank_steal_s = (.*)$", txt, re.M)
-    c = re.search(r"^rank_cpu = (.*)$", txt, re.M)
-    if m and all(float(x) >= 0 for x in m.group(1).split()):
-        sh = [float(x) / r["loop_s"] for x in m.group(1).split()]
-        r["rank_steal"] = [float(x) for x in m.group(1).split()]
+    stolen_s = [float(x) for x in m.group(1).split()] if m else []
+    if stolen_s and min(stolen_s) >= 0:
+        r["rank_steal"] = stolen_s
+        sh = [x / r["loop_s"] for x in stolen_s]
         r["stolen"] = (sh[0], sh[0]) if len(sh) == 1 else (max(sh), min(1.0, sum(sh)))
     elif r.get("steal_cpu"):
         f = r["steal_cpu"]
