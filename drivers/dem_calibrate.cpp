@@ -69,9 +69,12 @@ int main(int argc, char** argv) {
         std::printf("%s: %zu tests, fingerprint %s\n", ds.folder.c_str(), ds.tests.size(), ds.fingerprint().c_str());
         for (const auto& t : ds.tests) {
           const auto dr = ds.relative_density_pct(t);
-          std::printf("  %-12s %-3s sigma3 %7.1f kPa  Dr %s  RC %5.1f %%  %zu points\n", t.id.c_str(),
+          std::string extra;
+          if (t.strain_rate_pct_per_min) extra += "  rate " + std::to_string(*t.strain_rate_pct_per_min) + " %/min";
+          if (t.h_over_d) extra += "  H/D " + std::to_string(*t.h_over_d);
+          std::printf("  %-12s %-3s sigma3 %7.1f kPa  Dr %s  RC %5.1f %%  %zu points%s\n", t.id.c_str(),
                       dem::calib::to_string(t.type), t.sigma3_kPa, dr ? (std::to_string(*dr).substr(0, 5) + " %").c_str() : "?",
-                      t.rubber_pct, t.is_shear() ? t.eps1_pct.size() : t.p_kPa.size());
+                      t.rubber_pct, t.is_shear() ? t.eps1_pct.size() : t.p_kPa.size(), extra.c_str());
         }
       }
       return 0;

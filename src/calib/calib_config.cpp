@@ -117,6 +117,10 @@ const std::vector<Key>& keys() {
       {"mapping.default_Dr_pct", "70.0", "relative density used for a test whose density cannot be mapped (no Dr0, no "
                                          "e_max/e_min); the report names such tests",
        [](CalibConfig& c, const toml::value& v) { c.default_Dr_pct = as_num(v, "mapping.default_Dr_pct"); range(c.default_Dr_pct, 0, 100, "mapping.default_Dr_pct"); }},
+      {"mapping.rate_ref_pct_per_min", "0", "rate mapping: a test with a strain rate (tests.csv strain_rate_*) shears at "
+                                            "solver shear.inertial_number x rate / rate_ref; 0 = the slowest rate of the "
+                                            "dataset (the DEM keeps the ratio between the tests' rates, not the lab rate)",
+       [](CalibConfig& c, const toml::value& v) { c.rate_ref_pct_per_min = as_num(v, "mapping.rate_ref_pct_per_min"); range(c.rate_ref_pct_per_min, 0, 1e6, "mapping.rate_ref_pct_per_min"); }},
       {"mapping.remap", "false", "after the base calibration, measure the density tables again with the calibrated "
                                  "parameters, map every test again and continue the staged calibration "
                                  "(mapping.remap_maxeval evaluations per stage)",
@@ -184,16 +188,43 @@ const std::vector<Key>& keys() {
          if (!v.is_table()) throw InputError("calibration config: 'synthesize.truth' must be a table");
          for (const auto& [k, x] : v.as_table()) c.syn_truth[k] = as_num(x, "synthesize.truth." + k);
        }},
-      {"synthesize.tests", "[[50.0, 70.0], [200.0, 70.0]]", "synthetic TC tests, rows [sigma3_kPa, Dr_pct]",
+      {"synthesize.tests", "[[50.0, 70.0], [200.0, 70.0]]",
+       "synthetic TC tests, rows [sigma3_kPa, Dr_pct] or [sigma3_kPa, Dr_pct, strain_rate_pct_per_min, H_over_D] "
+       "(0 in the last two: leave the column out of that row; any nonzero puts the column in the manifest)",
        [](CalibConfig& c, const toml::value& v) {
          if (!v.is_array()) throw InputError("calibration config: 'synthesize.tests' must be a list of [sigma3_kPa, Dr_pct]");
          c.syn_tests.clear();
          for (const auto& r : v.as_array()) {
            auto row = as_nums(r, "synthesize.tests");
-           if (row.size() != 2) throw InputError("calibration config: 'synthesize.tests' rows are [sigma3_kPa, Dr_pct]");
+           if (row.size() != 2 && row.size() != 4)
+             throw InputError("calibration config: 'synthesize.tests' rows are [sigma3_kPa, Dr_pct] or "
+                              "[sigma3_kPa, Dr_pct, strain_rate_pct_per_min, H_over_D]");
            range(row[0], 0, 1e5, "synthesize.tests sigma3", true);
            range(row[1], 0, 100, "synthesize.tests Dr");
+           if (row.size() == 4) {
+             range(row[2], 0, 1e6, "synthesize.tests strain rate");
+             if (row[3] != 0) range(row[3], 0.25, 8, "synthesize.tests H/D");
+           }
+           row.resize(4, 0.0);
            c.syn_tests.push_back(row);
+         }
+       }},
+      {"synthesize.iso_tests", "[]",
+       "synthetic isotropic compression tests (ISO), rows [Dr_pct, p1_kPa, p2_kPa, ...]: prepared at p1, then "
+       "loaded through the increasing levels; written as p_kPa, void_ratio (noise: noise_v_pct on eps_v)",
+       [](CalibConfig& c, const toml::value& v) {
+         if (!v.is_array()) throw InputError("calibration config: 'synthesize.iso_tests' must be a list of [Dr_pct, p1_kPa, p2_kPa, ...]");
+         c.syn_iso_tests.clear();
+         for (const auto& r : v.as_array()) {
+           auto row = as_nums(r, "synthesize.iso_tests");
+           if (row.size() < 3)
+             throw InputError("calibration config: 'synthesize.iso_tests' rows are [Dr_pct, p1_kPa, p2_kPa, ...] (two levels or more)");
+           range(row[0], 0, 100, "synthesize.iso_tests Dr");
+           for (std::size_t k = 1; k < row.size(); ++k) {
+             range(row[k], 0, 1e5, "synthesize.iso_tests p", true);
+             if (k > 1 && !(row[k] > row[k - 1])) throw InputError("calibration config: 'synthesize.iso_tests' levels must increase");
+           }
+           c.syn_iso_tests.push_back(row);
          }
        }},
       {"synthesize.noise_q", "0.02", "measurement noise std of q/sigma3 (absolute)",
@@ -313,7 +344,7 @@ CalibConfig CalibConfig::from_string(const std::string& text, const std::string&
     }
   }
   if (c.rho_end >= c.rho_begin) throw InputError(origin + ": calibration.rho_end must be below rho_begin");
-  if (c.syn_tests.empty()) c.syn_tests = {{50.0, 70.0}, {200.0, 70.0}};
+  if (c.syn_tests.empty()) c.syn_tests = {{50.0, 70.0, 0.0, 0.0}, {200.0, 70.0, 0.0, 0.0}};
   return c;
 }
 

@@ -15,6 +15,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "dem/calib/calib_config.hpp"
 #include "dem/calib/calibrator.hpp"
@@ -82,8 +83,12 @@ struct Model {
   }
 };
 
-/// A density table is measured per (rubber content by mass [%], preparation stress [kPa]).
-using TableKey = std::pair<double, double>;
+/// A density table is measured per (rubber content by mass [%], preparation stress [kPa], specimen
+/// slenderness H/D; 0 = the solver's sample.box_mm): the walls' share of the sample moves its e.
+struct TableKey {
+  double rc = 0, sigma = 0, hd = 0;
+  bool operator<(const TableKey& o) const { return std::tie(rc, sigma, hd) < std::tie(o.rc, o.sigma, o.hd); }
+};
 
 struct TestInfo {
   const LabTest* lab = nullptr;
@@ -93,9 +98,10 @@ struct TestInfo {
   double mu_prep = 0.01;
   bool clamped = false;
   bool cal = false, val = false;
+  double rate_factor = 1;  ///< shear.inertial_number multiplier: strain rate / rate_ref (rate mapping)
   /// The stress the test is prepared (isotropically compressed) to: sigma3, or the first level of an isotropic test.
   double prep_sigma() const { return target.shear ? lab->sigma3_kPa : target.grid.front(); }
-  TableKey table_key() const { return {lab->rubber_pct, prep_sigma()}; }
+  TableKey table_key() const { return {lab->rubber_pct, prep_sigma(), lab->h_over_d.value_or(0.0)}; }
 };
 
 struct Resolved {
@@ -163,6 +169,8 @@ class Core {
       r.p_levels_kPa.assign(t.target.grid.begin() + 1, t.target.grid.end());
     }
     c.set("shear.snapshot_strains_pct", std::vector<double>{});
+    if (t.rate_factor != 1.0) c.set("shear.inertial_number", base_.get_real("shear.inertial_number") * t.rate_factor);
+    if (t.lab->h_over_d) c.set("sample.box_mm", box_for(*t.lab->h_over_d));
     for (std::size_t i = 0; i < m.keys.size(); ++i) c.set(m.keys[i], m.x[i]);
     if (m.effect) m.effect->apply(c, m.ev, ectx_);
     c.validate();
@@ -171,21 +179,54 @@ class Core {
     return r;
   }
 
+  /// The DEM box of a specimen of slenderness H/D (state_map.hpp).
+  std::vector<double> box_for(double hd) const { return box_for_slenderness(base_.get_list("sample.box_mm"), hd); }
+
+  /// Rate mapping (state_map.hpp rate_factors): every shear test with a strain rate shears at
+  /// shear.inertial_number x rate / rate_ref. Sets each test's rate_factor; returns notes for the report.
+  std::vector<std::string> map_rates(std::vector<TestInfo>& tests) const {
+    std::vector<std::optional<double>> rates;
+    for (const auto& t : tests) rates.push_back(t.target.shear ? t.lab->strain_rate_pct_per_min : std::nullopt);
+    const std::vector<double> f = rate_factors(rates, cc_.rate_ref_pct_per_min);
+    std::vector<std::string> notes;
+    double ref = 0;
+    for (std::size_t i = 0; i < tests.size(); ++i)
+      if (rates[i]) ref = *rates[i] / f[i];
+    if (!(ref > 0)) return notes;  // no test gives a rate: every test at shear.inertial_number
+    const double I0 = base_.get_real("shear.inertial_number");
+    for (std::size_t i = 0; i < tests.size(); ++i) {
+      TestInfo& t = tests[i];
+      t.rate_factor = f[i];
+      if (t.target.shear && !rates[i])
+        notes.push_back("test " + t.lab->id + ": no strain rate; sheared at the reference rate " + num(ref) + " %/min");
+      if (!(I0 * f[i] <= 0.1))
+        throw InputError("test " + t.lab->id + ": strain rate " + num(*rates[i]) + " %/min maps to inertial number " +
+                         num(I0 * f[i]) + " (> 0.1, not quasi-static); lower solver shear.inertial_number or raise "
+                         "mapping.rate_ref_pct_per_min");
+    }
+    notes.push_back("rate mapping: shear.inertial_number " + num(I0) + " at " + num(ref) +
+                    " %/min; each test at inertial number x (its rate / " + num(ref) + " %/min)");
+    return notes;
+  }
+
   /// A preparation-only request (density table).
-  SimRequest prep_request(double rc, double sigma, double mu, long seed, const Model& m) const {
+  SimRequest prep_request(const TableKey& key, double mu, long seed, const Model& m) const {
     TestInfo t;
     static LabTest dummy;
     dummy.id = "prep";
-    dummy.rubber_pct = rc;
-    dummy.sigma3_kPa = sigma;
+    dummy.rubber_pct = key.rc;
+    dummy.sigma3_kPa = key.sigma;
+    if (key.hd > 0) dummy.h_over_d = key.hd;
+    else dummy.h_over_d.reset();
     dummy.type = TestType::ISO;
     t.lab = &dummy;
     t.target.shear = false;
-    t.target.grid = {sigma};
+    t.target.grid = {key.sigma};
     t.mu_prep = mu;
     SimRequest r = request(t, m, seed, "");
     r.p_levels_kPa.clear();
-    r.label = "prep RC " + num(rc, 3) + " mu " + num(mu, 3) + " s" + std::to_string(seed);
+    r.label = "prep RC " + num(key.rc, 3) + (key.hd > 0 ? " H/D " + num(key.hd, 3) : "") + " mu " + num(mu, 3) +
+              " s" + std::to_string(seed);
     return r;
   }
 
@@ -193,16 +234,15 @@ class Core {
   /// to its relative density AT ITS OWN confining stress. Collective.
   std::map<TableKey, DensityTable> density_tables(SimRunner& run, const std::set<TableKey>& keys, const Model& m) const {
     std::vector<SimRequest> rq;
-    for (const auto& [rc, sigma] : keys)
+    for (const auto& key : keys)
       for (double mu : cc_.mu_prep)
-        for (long s : cc_.mapping_seeds) rq.push_back(prep_request(rc, sigma, mu, s, m));
+        for (long s : cc_.mapping_seeds) rq.push_back(prep_request(key, mu, s, m));
     log("density mapping: " + std::to_string(rq.size()) + " preparation runs (" + std::to_string(keys.size()) +
-        " rubber content x stress pair(s))");
+        " rubber content x stress (x H/D) set(s))");
     const std::vector<SimResult> res = run.run(rq);
     std::map<TableKey, DensityTable> out;
     std::size_t k = 0;
     for (const auto& key : keys) {
-      const auto& [rc, sigma] = key;
       std::vector<double> e;
       for (std::size_t i = 0; i < cc_.mu_prep.size(); ++i) {
         double s = 0;
@@ -214,7 +254,7 @@ class Core {
         }
         e.push_back(s / n);
       }
-      out[key] = DensityTable::from_measurements(rc, sigma, cc_.mu_prep, e);
+      out[key] = DensityTable::from_measurements(key.rc, key.sigma, cc_.mu_prep, e);
     }
     return out;
   }
@@ -328,9 +368,15 @@ void Loop::plan() {
     if (lt.type == TestType::TE)
       notes_.push_back("test " + lt.id + " (TE): run as constant b = 1 (sigma2 = sigma1, the extension stress state) "
                        "with compression of the x platens");
+    if (lt.h_over_d) {
+      const std::vector<double> bx = box_for(*lt.h_over_d);
+      notes_.push_back("test " + lt.id + ": H/D " + num(*lt.h_over_d, 3) + " -> DEM box " + num(bx[0], 4) + " x " +
+                       num(bx[1], 4) + " x " + num(bx[2], 4) + " mm (before sample.scale), its own density table");
+    }
     tests_.push_back(ti);
   }
   if (tests_.empty()) throw InputError("no usable test in " + ds_.folder);
+  for (auto& n : map_rates(tests_)) notes_.push_back(n);
   // calibration / validation split
   bool any_role = false;
   for (const auto& t : tests_) any_role |= !t.lab->role.empty();
@@ -952,8 +998,9 @@ int Loop::run() {
       Json mj = Json::array();
       for (const auto& [key, tb] : tbs) {
         Json t = Json::object();
-        t["rubber_pct"] = key.first;
+        t["rubber_pct"] = key.rc;
         t["sigma_kPa"] = tb.sigma_kPa;
+        if (key.hd > 0) t["H_over_D"] = key.hd;
         t["mu_prep"] = tb.mu;
         t["e"] = tb.e;
         t["e_raw"] = tb.e_raw;
@@ -982,6 +1029,12 @@ int Loop::run() {
       x["mu_prep"] = t.mu_prep;
       if (c.remap) x["mu_prep_at_start_parameters"] = mu_start[i];
       x["Dr_outside_dem_range"] = t.clamped;
+      if (t.lab->strain_rate_pct_per_min) x["strain_rate_pct_per_min"] = *t.lab->strain_rate_pct_per_min;
+      if (t.rate_factor != 1.0) x["rate_factor"] = t.rate_factor;
+      if (t.lab->h_over_d) {
+        x["H_over_D"] = *t.lab->h_over_d;
+        x["box_mm"] = box_for(*t.lab->h_over_d);
+      }
       // what the DEM reached (first calibration seed of the base model)
       const std::vector<Eval>& ev = t.cal ? ecal : evalv;
       const std::vector<int>& ids = t.cal ? cal : val;
@@ -1143,8 +1196,8 @@ int Loop::run() {
           "frictionless isotropic compression, e_max from compression at mu_prep = "
        << c.mu_prep.back() << "), measured per rubber content and preparation stress, and the preparation friction reaching it at the test's own stress is interpolated from that table:\n\n";
     for (const auto& [key, tb] : tables) {
-      const double rc = key.first;
-      md << "RC " << num(rc, 3) << " % (at " << num(tb.sigma_kPa) << " kPa): e_min^DEM = " << fixed(tb.e_min(), 4)
+      md << "RC " << num(key.rc, 3) << " % (at " << num(tb.sigma_kPa) << " kPa"
+         << (key.hd > 0 ? ", H/D " + num(key.hd, 3) : std::string()) << "): e_min^DEM = " << fixed(tb.e_min(), 4)
          << ", e_max^DEM = " << fixed(tb.e_max(), 4) << "; table mu_prep -> e: ";
       for (std::size_t i = 0; i < tb.mu.size(); ++i) md << (i ? ", " : "") << num(tb.mu[i], 3) << " -> " << fixed(tb.e[i], 4);
       md << "\n\n";
@@ -1155,7 +1208,7 @@ int Loop::run() {
          << c.remap_maxeval << " evaluations per stage with the new preparations, and every later run (the `start` "
             "model included) uses them. At the start parameters the range was: ";
       for (const auto& [key, tb] : tables_start)
-        md << "RC " << num(key.first, 3) << " % at " << num(tb.sigma_kPa) << " kPa: e " << fixed(tb.e_min(), 4) << "-"
+        md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa: e " << fixed(tb.e_min(), 4) << "-"
            << fixed(tb.e_max(), 4) << "; ";
       md << "mu_prep per test (start -> remapped): ";
       for (std::size_t i = 0; i < tests_.size(); ++i)
@@ -1305,8 +1358,9 @@ class Synth : public Core {
 
 void Synth::make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests) const {
   const CalibConfig& c = cc_;
-  labs.assign(c.syn_tests.size(), LabTest());
-  tests.assign(c.syn_tests.size(), TestInfo());
+  const std::size_t n_tc = c.syn_tests.size();
+  labs.assign(n_tc + c.syn_iso_tests.size(), LabTest());
+  tests.assign(labs.size(), TestInfo());
   for (std::size_t i = 0; i < c.syn_tests.size(); ++i) {
     char id[32];
     std::snprintf(id, sizeof id, "S%02u", static_cast<unsigned>(i + 1));
@@ -1315,10 +1369,27 @@ void Synth::make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests)
     labs[i].Dr0_pct = c.syn_tests[i][1];
     labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
     labs[i].type = TestType::TC;
+    if (c.syn_tests[i][2] > 0) labs[i].strain_rate_pct_per_min = c.syn_tests[i][2];
+    if (c.syn_tests[i][3] > 0) labs[i].h_over_d = c.syn_tests[i][3];
     tests[i].lab = &labs[i];
     tests[i].target.shear = true;
     tests[i].target.grid = {eps_max_};
   }
+  for (std::size_t j = 0; j < c.syn_iso_tests.size(); ++j) {  // isotropic tests: prepared at p1, then loaded
+    const std::size_t i = n_tc + j;
+    const std::vector<double>& row = c.syn_iso_tests[j];
+    char id[32];
+    std::snprintf(id, sizeof id, "S%02u", static_cast<unsigned>(i + 1));
+    labs[i].id = id;
+    labs[i].sigma3_kPa = row[1];
+    labs[i].Dr0_pct = row[0];
+    labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
+    labs[i].type = TestType::ISO;
+    tests[i].lab = &labs[i];
+    tests[i].target.shear = false;
+    tests[i].target.grid.assign(row.begin() + 1, row.end());
+  }
+  map_rates(tests);  // the "lab" shears at the rates the loop will map back
 }
 
 int Synth::run() {
@@ -1365,13 +1436,32 @@ int Synth::run() {
     // the rubber content goes into the manifest when there is rubber (without it the loop read a
     // sand-rubber synthesis back as RC 0 %); a sand set keeps the five columns it always had
     const bool rubber = base_.get_real("sample.rubber_content_pct") > 0;
-    man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type" << (rubber ? ",rubber_content_pct" : "") << "\n";
+    // a rate or slenderness column only when some test gives one; a blank cell where a row does not
+    bool rate = false, hd = false;
+    for (const auto& l : labs) {
+      rate |= l.strain_rate_pct_per_min.has_value();
+      hd |= l.h_over_d.has_value();
+    }
+    auto opt = [](const std::optional<double>& x) { return x ? num(*x, 6) : std::string(); };
+    man << "test_id,file,nominal_sigma3_kPa,Dr0_pct,test_type" << (rubber ? ",rubber_content_pct" : "")
+        << (rate ? ",strain_rate_pct_per_min" : "") << (hd ? ",H_over_D" : "") << "\n";
     for (std::size_t i = 0; i < res.size(); ++i) {
       const std::string file = labs[i].id + ".csv";
-      man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ",TC";
+      man << labs[i].id << "," << file << "," << labs[i].sigma3_kPa << "," << *labs[i].Dr0_pct << ","
+          << to_string(labs[i].type);
       if (rubber) man << "," << std::setprecision(17) << labs[i].rubber_pct << std::setprecision(6);
+      if (rate) man << "," << opt(labs[i].strain_rate_pct_per_min);
+      if (hd) man << "," << opt(labs[i].h_over_d);
       man << "\n";
       std::ofstream f(o_.out + "/" + file);
+      if (labs[i].type == TestType::ISO) {  // p, void ratio; the noise is noise_v_pct of eps_v
+        f << std::setprecision(8) << "p_kPa,void_ratio\n";
+        for (std::size_t k = 0; k < res[i].x.size(); ++k) {
+          const double de = k ? c.syn_noise_v_pct / 100.0 * (1.0 + res[i].y1[0]) * nd(g) : 0.0;
+          f << res[i].x[k] << "," << res[i].y1[k] + de << "\n";
+        }
+        continue;
+      }
       f << std::setprecision(8) << "eps1_pct,epsv_pct,q_kPa\n";
       for (std::size_t k = 0; k < res[i].x.size(); ++k) {
         const double q = (res[i].y1[k] + (k ? c.syn_noise_q * nd(g) : 0.0)) * labs[i].sigma3_kPa;

@@ -71,7 +71,7 @@ double number(const CsvTable& t, std::size_t r, int c) {
   return v;
 }
 
-enum class Dim { Strain, Stress, Plain };
+enum class Dim { Strain, Stress, Plain, Rate };
 
 struct Column {
   int index = -1;
@@ -90,15 +90,24 @@ Column find_quantity(const CsvTable& t, const std::string& q, Dim dim) {
     if (h == q) {
       if (dim != Dim::Plain)
         throw DataError(t.path + ": column '" + h + "' has no unit; name it " + q +
-                        (dim == Dim::Strain ? "_pct (percent) or " + q + "_frac (fraction)"
+                        (dim == Dim::Strain   ? "_pct (percent) or " + q + "_frac (fraction)"
+                         : dim == Dim::Rate ? "_pct_per_min, " + q + "_pct_per_s or " + q + "_pct_per_h"
                                             : "_kPa, " + q + "_Pa or " + q + "_MPa"));
       f = 1.0;
       match = true;
     } else if (h.size() > q.size() + 1 && h.compare(0, q.size() + 1, q + "_") == 0) {
       const std::string unit = h.substr(q.size() + 1);
-      if (unit.find('_') != std::string::npos) continue;  // another quantity (e.g. q_peak_kPa)
       const std::string u = lower(unit);
-      if (dim == Dim::Strain && (u == "pct" || u == "percent")) f = 1.0;
+      if (dim == Dim::Rate) {  // units of a rate carry underscores: pct_per_min [%/min]
+        if (u == "pct_per_min") f = 1.0;
+        else if (u == "pct_per_s") f = 60.0;
+        else if (u == "pct_per_h") f = 1.0 / 60.0;
+        else
+          throw DataError(t.path + ": column '" + h + "': unit '" + unit +
+                          "' is not one I can read (valid: pct_per_min, pct_per_s, pct_per_h)");
+      } else if (unit.find('_') != std::string::npos) {
+        continue;  // another quantity (e.g. q_peak_kPa)
+      } else if (dim == Dim::Strain && (u == "pct" || u == "percent")) f = 1.0;
       else if (dim == Dim::Strain && (u == "frac" || u == "fraction")) f = 100.0;
       else if (dim == Dim::Stress && unit == "kPa") f = 1.0;
       else if (dim == Dim::Stress && unit == "Pa") f = 1e-3;
@@ -314,6 +323,10 @@ std::string Dataset::fingerprint() const {
     num(t.e_max.value_or(-1));
     num(t.e_min.value_or(-1));
     mix(t.role);
+    if (t.strain_rate_pct_per_min || t.h_over_d) {  // only then: older datasets keep their fingerprint
+      num(t.strain_rate_pct_per_min.value_or(-1));
+      num(t.h_over_d.value_or(-1));
+    }
     for (const auto* v : {&t.eps1_pct, &t.epsv_pct, &t.q_kPa, &t.p_kPa, &t.void_ratio})
       for (double x : *v) num(x);
   }
@@ -340,6 +353,8 @@ Dataset read_dataset(const std::string& folder, const std::string& manifest, Den
   const Column c_b = find_quantity(t, "b", Dim::Plain);
   const Column c_rc = find_quantity(t, "rubber_content", Dim::Strain);
   const Column c_rv = find_quantity(t, "rubber_volume", Dim::Strain);
+  const Column c_rate = find_quantity(t, "strain_rate", Dim::Rate);
+  const Column c_hd = find_quantity(t, "H_over_D", Dim::Plain);
   const int c_type = t.column("test_type"), c_role = t.column("role");
   if (c_rc.index >= 0 && c_rv.index >= 0)
     throw DataError(ds.manifest + ": give the rubber content either by mass (rubber_content_pct) or by volume "
@@ -379,6 +394,14 @@ Dataset read_dataset(const std::string& folder, const std::string& manifest, Den
     }
     if (!(lt.rubber_pct >= 0 && lt.rubber_pct <= 100))
       throw DataError(where(t, r, c_rc.name) + ": rubber content must be in [0, 100] %");
+    if (auto rate = optional_number(t, r, c_rate)) {
+      lt.strain_rate_pct_per_min = *rate;  // [%/min]: optional_number applied the unit factor
+      if (!(*lt.strain_rate_pct_per_min > 0)) throw DataError(where(t, r, c_rate.name) + ": the strain rate must be positive");
+    }
+    if (auto hd = optional_number(t, r, c_hd)) {
+      if (!(*hd >= 0.25 && *hd <= 8)) throw DataError(where(t, r, c_hd.name) + ": H/D must be in [0.25, 8]");
+      lt.h_over_d = *hd;
+    }
     if (c_role >= 0) {
       lt.role = t.rows[r][c_role];
       if (!(lt.role.empty() || lt.role == "calibrate" || lt.role == "validate"))

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "dem/core/error.hpp"
 
@@ -55,6 +56,24 @@ double DensityTable::mu_for(double Dr_pct, bool& clamped) const {
     }
   }
   return mu.back();
+}
+
+std::vector<double> rate_factors(const std::vector<std::optional<double>>& rates, double ref) {
+  double slowest = std::numeric_limits<double>::infinity();
+  for (const auto& r : rates)
+    if (r) slowest = std::min(slowest, *r);
+  std::vector<double> f(rates.size(), 1.0);
+  if (!std::isfinite(slowest)) return f;
+  if (!(ref > 0)) ref = slowest;
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    if (rates[i]) f[i] = *rates[i] / ref;
+  return f;
+}
+
+std::vector<double> box_for_slenderness(const std::vector<double>& box_mm, double h_over_d) {
+  std::vector<double> b = box_mm;
+  b.at(0) = h_over_d * 0.5 * (b.at(1) + b.at(2));
+  return b;
 }
 
 }  // namespace dem::calib

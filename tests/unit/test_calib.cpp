@@ -71,6 +71,9 @@ TEST(CalibDataset, ReadsKfsAsShipped) {
     for (std::size_t i = 1; i < lt.eps1_pct.size(); ++i) ASSERT_GT(lt.eps1_pct[i], lt.eps1_pct[i - 1]) << lt.id;
   // the same content gives the same fingerprint
   EXPECT_EQ(ds.fingerprint(), read_dataset(kKfs).fingerprint());
+  // ... and the one of the committed KFS reports (docs/calibration/kfs*/report.json): an optional
+  // column added to the format (strain rate, H/D) must not rename a dataset that does not use it
+  EXPECT_EQ(ds.fingerprint(), "f3bb61c13f757d66");
 }
 
 TEST(CalibDataset, DrFromVoidRatioAndIndexProperties) {
@@ -109,6 +112,45 @@ TEST(CalibDataset, IsotropicTestsAndRubberByVolume) {
   std::vector<double> pe, ee;
   loading_envelope(t.p_kPa, t.void_ratio, pe, ee);
   EXPECT_EQ(pe, (std::vector<double>{25, 50, 100, 200}));  // the unloading point 40 is dropped
+}
+
+TEST(CalibDataset, StrainRateAndSlendernessColumns) {
+  TmpDir d("rate_hd");
+  d.write("tests.csv",
+          "test_id,file,nominal_sigma3_kPa,Dr0_pct,strain_rate_pct_per_s,H_over_D\n"
+          "A,a.csv,100,60,0.002,1.0\nB,a.csv,100,60,,\n");
+  d.write("a.csv", kGoodCurve);
+  const Dataset ds = read_dataset(d.str());
+  ASSERT_EQ(ds.tests.size(), 2u);
+  EXPECT_NEAR(*ds.tests[0].strain_rate_pct_per_min, 0.12, 1e-12);  // 0.002 %/s = 0.12 %/min
+  EXPECT_DOUBLE_EQ(*ds.tests[0].h_over_d, 1.0);
+  EXPECT_FALSE(ds.tests[1].strain_rate_pct_per_min.has_value());  // a blank cell: not given
+  EXPECT_FALSE(ds.tests[1].h_over_d.has_value());
+  // the columns enter the fingerprint (a cached result must not serve another rate)
+  TmpDir d2("rate_hd2");
+  d2.write("tests.csv",
+           "test_id,file,nominal_sigma3_kPa,Dr0_pct,strain_rate_pct_per_min,H_over_D\n"
+           "A,a.csv,100,60,0.12,2.0\nB,a.csv,100,60,,\n");
+  d2.write("a.csv", kGoodCurve);
+  EXPECT_NE(read_dataset(d2.str()).fingerprint(), ds.fingerprint());
+  auto bad = [](const char* name, const std::string& header, const std::string& cell) {
+    TmpDir b(name);
+    b.write("tests.csv", "test_id,file,nominal_sigma3_kPa,Dr0_pct," + header + "\nA,a.csv,100,60," + cell + "\n");
+    b.write("a.csv", kGoodCurve);
+    return read_error(b.str());
+  };
+  std::string e = bad("rate_unit", "strain_rate_mm_per_min", "1");
+  EXPECT_NE(e.find("unit 'mm_per_min'"), std::string::npos) << e;
+  EXPECT_NE(e.find("pct_per_min"), std::string::npos) << e;
+  e = bad("rate_nounit", "strain_rate", "1");
+  EXPECT_NE(e.find("has no unit"), std::string::npos) << e;
+  e = bad("rate_neg", "strain_rate_pct_per_min", "-0.1");
+  EXPECT_NE(e.find("tests.csv line 2, column 'strain_rate_pct_per_min'"), std::string::npos) << e;
+  EXPECT_NE(e.find("positive"), std::string::npos) << e;
+  e = bad("hd_big", "H_over_D", "20");
+  EXPECT_NE(e.find("tests.csv line 2, column 'H_over_D'"), std::string::npos) << e;
+  e = bad("hd_nan", "H_over_D", "nan");
+  EXPECT_NE(e.find("column 'H_over_D'"), std::string::npos) << e;
 }
 
 TEST(CalibDataset, ManifestOutsideTheFolder) {
@@ -291,6 +333,19 @@ TEST(CalibStateMap, RelativeDensityAndPreparationFriction) {
   // outside the DEM range: the end of the table, flagged
   EXPECT_DOUBLE_EQ(t.mu_for(150.0, cl), 0.0);
   EXPECT_TRUE(cl);
+}
+
+TEST(CalibStateMap, RateRatiosAndSlendernessBoxes) {
+  using O = std::optional<double>;
+  // no rate anywhere: every test at the configured inertial number
+  EXPECT_EQ(rate_factors({O(), O()}, 0), (std::vector<double>{1, 1}));
+  // reference = the slowest rate; a test without a rate runs at the reference
+  EXPECT_EQ(rate_factors({O(0.5), O(0.1), O()}, 0), (std::vector<double>{5, 1, 1}));
+  // an explicit reference
+  EXPECT_EQ(rate_factors({O(0.5), O(0.1)}, 0.25), (std::vector<double>{2, 0.4}));
+  // H/D: lateral size kept, axial length H/D x the mean lateral size
+  EXPECT_EQ(box_for_slenderness({80.0, 39.1, 39.1}, 1.0), (std::vector<double>{39.1, 39.1, 39.1}));
+  EXPECT_EQ(box_for_slenderness({80.0, 30.0, 40.0}, 2.0), (std::vector<double>{70.0, 30.0, 40.0}));
 }
 
 TEST(CalibStateMap, FlatTableIsAnError) {
@@ -569,4 +624,18 @@ TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(msg("[objective]\nw_q = -1\n").find("objective.w_q"), std::string::npos);
   EXPECT_NE(msg("[solver.sample]\nscal = 1\n").find("scal"), std::string::npos);
   EXPECT_NE(msg("[diagnosis]\ncriterion = \"xyz\"\n").find("aic or bic"), std::string::npos);
+  // synthetic tests: [sigma3, Dr] or [sigma3, Dr, rate, H/D] (0 = not given)
+  const CalibConfig s = CalibConfig::from_string("[synthesize]\ntests = [[50.0, 70.0], [100.0, 60.0, 0.5, 1.0]]\n");
+  ASSERT_EQ(s.syn_tests.size(), 2u);
+  EXPECT_EQ(s.syn_tests[0], (std::vector<double>{50, 70, 0, 0}));
+  EXPECT_EQ(s.syn_tests[1], (std::vector<double>{100, 60, 0.5, 1.0}));
+  EXPECT_NE(msg("[synthesize]\ntests = [[50.0, 70.0, 0.5]]\n").find("strain_rate_pct_per_min, H_over_D"), std::string::npos);
+  EXPECT_NE(msg("[synthesize]\ntests = [[50.0, 70.0, 0.5, 20.0]]\n").find("H/D"), std::string::npos);
+  EXPECT_NE(msg("[mapping]\nrate_ref_pct_per_min = -1\n").find("mapping.rate_ref_pct_per_min"), std::string::npos);
+  // synthetic isotropic tests: [Dr, p1, p2, ...], increasing levels
+  const CalibConfig iso = CalibConfig::from_string("[synthesize]\niso_tests = [[70.0, 25.0, 100.0, 800.0]]\n");
+  ASSERT_EQ(iso.syn_iso_tests.size(), 1u);
+  EXPECT_EQ(iso.syn_iso_tests[0], (std::vector<double>{70, 25, 100, 800}));
+  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0]]\n").find("two levels or more"), std::string::npos);
+  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 100.0, 50.0]]\n").find("must increase"), std::string::npos);
 }

@@ -52,6 +52,7 @@ struct CalibConfig {
   std::vector<long> mapping_seeds = {1};
   double mu_r_prep = 0.35;
   double default_Dr_pct = 70.0;
+  double rate_ref_pct_per_min = 0; ///< rate of the config's shear.inertial_number (0: the dataset's slowest)
   bool remap = false;              ///< measure the tables again at the calibrated point and continue
   int remap_maxeval = 6;           ///< evaluations per stage after the remap
   // [calibration]
@@ -77,7 +78,8 @@ struct CalibConfig {
   // [synthesize]
   std::string syn_effect;                       ///< effect switched on in the synthetic data
   std::map<std::string, double> syn_values;     ///< its parameter values (default: the registry's probe x 2)
-  std::vector<std::vector<double>> syn_tests;   ///< rows [sigma3_kPa, Dr_pct] (TC tests)
+  std::vector<std::vector<double>> syn_tests;   ///< rows [sigma3_kPa, Dr_pct, rate_pct_per_min, H_over_D] (TC; 0 = not given)
+  std::vector<std::vector<double>> syn_iso_tests;  ///< rows [Dr_pct, p1_kPa, p2_kPa, ...] (ISO tests, after the TC ones)
   double syn_noise_q = 0.02;     ///< noise std of q/sigma3 (absolute)
   double syn_noise_v_pct = 0.05; ///< noise std of eps_v [%]
   long syn_seed = 7;             ///< noise seed (the DEM samples use [calibration] seeds)

@@ -6,7 +6,9 @@
 ///   <folder>/tests.csv             one row per test: test_id, file, nominal_sigma3_kPa, e0 and/or
 ///                                  Dr0_pct; optional b, rubber_content_pct (by mass) or
 ///                                  rubber_volume_pct, test_type (TC | TE | TTX | ISO), role
-///                                  (calibrate | validate), e_max, e_min (per test)
+///                                  (calibrate | validate), e_max, e_min (per test),
+///                                  strain_rate_<unit> (axial strain rate: pct_per_min, pct_per_s,
+///                                  pct_per_h), H_over_D (specimen slenderness, height / width)
 ///   <folder>/<file>                per test: eps1_pct, epsv_pct, q_kPa (shear tests) or p_kPa,
 ///                                  void_ratio (isotropic)
 ///   <folder>/index_properties.csv  optional: e_max, e_min, d50, ... (rows symbol,value[,unit])
@@ -53,6 +55,12 @@ struct LabTest {
   double rubber_pct = 0;   ///< rubber content BY MASS [%] (the solver's sample.rubber_content_pct)
   std::optional<double> rubber_volume_pct;  ///< as given, when the manifest gives it by volume
   std::string role;        ///< "", "calibrate" or "validate"
+  /// Axial strain rate [%/min] when the manifest gives one (column strain_rate_<unit>). The loop
+  /// keeps the ratio between tests' rates (closed_loop.hpp, "rate mapping"), not the lab rate.
+  std::optional<double> strain_rate_pct_per_min;
+  /// Specimen slenderness H/D (height over width or diameter) when given (column H_over_D); the DEM
+  /// box then has this axial length over its lateral width. Unset: the solver's sample.box_mm.
+  std::optional<double> h_over_d;
   // shear tests (TC, TE, TTX): axial strain [%] increasing, volumetric strain [%] (compression +), q [kPa]
   std::vector<double> eps1_pct, epsv_pct, q_kPa;
   // isotropic tests: mean stress [kPa] and void ratio, in file order

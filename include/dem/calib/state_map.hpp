@@ -14,7 +14,8 @@
 /// The preparation friction reaching e_t is interpolated in log(mu_prep + 0.002); it is set as
 /// isotropic.mu_ss = isotropic.mu_rs (PFC's smaller-of-the-two rule, SPEC §5.3), with the rolling
 /// friction during preparation fixed at mapping.mu_r_prep. One table per rubber content, measured at
-/// the reference stress and cached with every other simulation.
+/// each test's own stress (and slenderness) and cached with every other simulation.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,5 +37,15 @@ struct DensityTable {
   static DensityTable from_measurements(double rubber_pct, double sigma_kPa, const std::vector<double>& mu,
                                         const std::vector<double>& e);
 };
+
+/// Rate mapping: a DEM test cannot run at a laboratory strain rate, so it keeps the RATIO between
+/// the tests' rates. Factor of each test = its rate / ref, ref = ref_pct_per_min when > 0, else the
+/// slowest rate given; a test without a rate (nullopt) gets 1 (the reference rate). All 1 when no
+/// test gives a rate. The test then shears at shear.inertial_number x its factor.
+std::vector<double> rate_factors(const std::vector<std::optional<double>>& rates_pct_per_min, double ref_pct_per_min);
+
+/// The DEM box [mm] of a specimen of slenderness H/D: the lateral size (y, z) of `box_mm` kept, the
+/// axial length (x, the loading platens' axis) H/D x the mean lateral size.
+std::vector<double> box_for_slenderness(const std::vector<double>& box_mm, double h_over_d);
 
 }  // namespace dem::calib
