@@ -5,6 +5,8 @@
 //   mpirun -n 2 dem_calibrate --synthesize --config calib.toml --out DATASET_DIR [--truth FILE]
 //   dem_calibrate --print-config          (every calibration key with its default)
 //   dem_calibrate --check --data FOLDER   (read and check a dataset, print what it holds)
+// Exit codes: 0 done, 2 bad input (nothing written), 3 stopped by a signal (SIGTERM, SIGINT,
+// SIGUSR1; finished simulations are cached: the same command continues), 1 any other error.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -13,8 +15,10 @@
 #include "dem/calib/calib_config.hpp"
 #include "dem/calib/closed_loop.hpp"
 #include "dem/calib/dataset.hpp"
+#include "dem/calib/sim_runner.hpp"
 #include "dem/core/error.hpp"
 #include "dem/parallel/comm.hpp"
+#include "dem/sim/triaxial_test.hpp"
 
 int main(int argc, char** argv) {
   dem::MpiEnv env(argc, argv);
@@ -89,6 +93,9 @@ int main(int argc, char** argv) {
   } catch (const dem::InputError& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 2;
+  } catch (const dem::calib::Interrupted& e) {  // a halt signal: the cache keeps what finished
+    if (world.is_master()) std::fprintf(stderr, "\nstopped: %s\n", e.what());
+    return dem::kExitHalted;
   } catch (const std::exception& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 1;

@@ -141,6 +141,21 @@ set_tests_properties(calib_bad_input PROPERTIES LABELS "badinput;calibration" EN
 add_test(NAME calib_study_options
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/study_options.py)
 set_tests_properties(calib_study_options PROPERTIES LABELS "unit")
+add_test(NAME calib_synth_protocol
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/synth_protocol.py
+          --exe $<TARGET_FILE:dem_calibrate> --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_synth_protocol)
+# Fails unless the generator writes the rate / H/D columns and an ISO test, the folder reads back,
+# and the simulations behind it ran at the mapped rate (inertial number) and slenderness (particles).
+set_tests_properties(calib_synth_protocol PROPERTIES LABELS "calibration" ENVIRONMENT "${DEM_REG_ENV}")
+add_test(NAME calib_interrupt
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/calib_interrupt.py
+          --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE}
+          --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_interrupt)
+# Fails unless a signal stops the loop with exit 3, only complete simulations are cached, and the
+# same command then finishes with the answer of an uninterrupted run.
+set_tests_properties(calib_interrupt PROPERTIES LABELS "calibration" PROCESSORS 2 ENVIRONMENT "${DEM_REG_ENV}")
 add_test(NAME calib_undeclared_cohesion
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
           --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2

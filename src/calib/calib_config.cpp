@@ -217,8 +217,8 @@ const std::vector<Key>& keys() {
          c.syn_iso_tests.clear();
          for (const auto& r : v.as_array()) {
            auto row = as_nums(r, "synthesize.iso_tests");
-           if (row.size() < 3)
-             throw InputError("calibration config: 'synthesize.iso_tests' rows are [Dr_pct, p1_kPa, p2_kPa, ...] (two levels or more)");
+           if (row.size() < 4)  // the dataset reader needs three points of a curve
+             throw InputError("calibration config: 'synthesize.iso_tests' rows are [Dr_pct, p1_kPa, p2_kPa, p3_kPa, ...] (three levels or more)");
            range(row[0], 0, 100, "synthesize.iso_tests Dr");
            for (std::size_t k = 1; k < row.size(); ++k) {
              range(row[k], 0, 1e5, "synthesize.iso_tests p", true);

@@ -1361,33 +1361,28 @@ void Synth::make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests)
   const std::size_t n_tc = c.syn_tests.size();
   labs.assign(n_tc + c.syn_iso_tests.size(), LabTest());
   tests.assign(labs.size(), TestInfo());
-  for (std::size_t i = 0; i < c.syn_tests.size(); ++i) {
+  auto init = [&](std::size_t i, TestType type, double sigma3, double Dr) {
     char id[32];
     std::snprintf(id, sizeof id, "S%02u", static_cast<unsigned>(i + 1));
     labs[i].id = id;
-    labs[i].sigma3_kPa = c.syn_tests[i][0];
-    labs[i].Dr0_pct = c.syn_tests[i][1];
+    labs[i].sigma3_kPa = sigma3;
+    labs[i].Dr0_pct = Dr;
     labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
-    labs[i].type = TestType::TC;
-    if (c.syn_tests[i][2] > 0) labs[i].strain_rate_pct_per_min = c.syn_tests[i][2];
-    if (c.syn_tests[i][3] > 0) labs[i].h_over_d = c.syn_tests[i][3];
+    labs[i].type = type;
     tests[i].lab = &labs[i];
-    tests[i].target.shear = true;
+    tests[i].target.shear = type != TestType::ISO;
+  };
+  for (std::size_t i = 0; i < n_tc; ++i) {  // TC rows [sigma3, Dr, rate, H/D] (0: not given)
+    const std::vector<double>& row = c.syn_tests[i];
+    init(i, TestType::TC, row[0], row[1]);
+    if (row[2] > 0) labs[i].strain_rate_pct_per_min = row[2];
+    if (row[3] > 0) labs[i].h_over_d = row[3];
     tests[i].target.grid = {eps_max_};
   }
-  for (std::size_t j = 0; j < c.syn_iso_tests.size(); ++j) {  // isotropic tests: prepared at p1, then loaded
-    const std::size_t i = n_tc + j;
+  for (std::size_t j = 0; j < c.syn_iso_tests.size(); ++j) {  // isotropic rows [Dr, p1, p2, ...]
     const std::vector<double>& row = c.syn_iso_tests[j];
-    char id[32];
-    std::snprintf(id, sizeof id, "S%02u", static_cast<unsigned>(i + 1));
-    labs[i].id = id;
-    labs[i].sigma3_kPa = row[1];
-    labs[i].Dr0_pct = row[0];
-    labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
-    labs[i].type = TestType::ISO;
-    tests[i].lab = &labs[i];
-    tests[i].target.shear = false;
-    tests[i].target.grid.assign(row.begin() + 1, row.end());
+    init(n_tc + j, TestType::ISO, row[1], row[0]);
+    tests[n_tc + j].target.grid.assign(row.begin() + 1, row.end());
   }
   map_rates(tests);  // the "lab" shears at the rates the loop will map back
 }

@@ -156,6 +156,7 @@ SimRunner::SimRunner(const Comm& world, int ranks_per_sim, std::string cache_dir
   n_groups_ = std::max(1, world_.size() / rps);
   color_ = std::min(world_.rank() / rps, n_groups_ - 1);
   group_ = world_.split(color_, world_.rank());
+  install_halt_signal_handlers();  // a signal between two simulations must not kill a rank mid-write
   std::string err;
   if (world_.is_master()) {
     try {
@@ -187,7 +188,7 @@ std::string SimRunner::rearranged_sample(const Config& cfg) {
   opt.checkpoint_at_stop = true;
   const double t0 = now_s();
   TriaxialTest t(group_, rc, opt);
-  t.run();
+  if (t.run() == kExitHalted) throw Interrupted("interrupted by signal " + std::to_string(pending_signal()));  // group-collective
   std::string err;
   if (group_.is_master()) {
     try {
@@ -209,6 +210,12 @@ std::string SimRunner::rearranged_sample(const Config& cfg) {
   return path;
 }
 
+bool SimRunner::group_stop() {
+  int stop = group_.is_master() && pending_signal() != 0 ? 1 : 0;
+  group_.bcast(&stop, sizeof stop);
+  return stop != 0;
+}
+
 SimResult SimRunner::run_one(const SimRequest& r, const std::string& key) {
   SimResult res;
   res.kind = r.kind;
@@ -226,7 +233,7 @@ SimResult SimRunner::run_one(const SimRequest& r, const std::string& key) {
     opt.restart_new_parameters = true;
     if (r.kind == SimKind::Iso) opt.stop_after = "isotropic";
     TriaxialTest t(group_, cfg, opt);
-    t.run();
+    if (t.run() == kExitHalted) throw Interrupted("interrupted by signal " + std::to_string(pending_signal()));  // the group halts together
     const double sigma0 = cfg.get_real("isotropic.sigma0_kPa");
     if (group_.is_master()) {
       const TimeSeries& s = t.series();
@@ -303,6 +310,10 @@ SimResult SimRunner::run_one(const SimRequest& r, const std::string& key) {
         res.ok = false;
         res.error = "non-finite result";
       }
+  } catch (const Interrupted& e) {
+    res.ok = false;
+    res.interrupted = true;
+    res.error = e.what();
   } catch (const std::exception& e) {
     res.ok = false;
     res.error = e.what();
@@ -349,9 +360,18 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
         rfirst.push_back(i);
       }
     }
-    for (std::size_t a = 0; a < rfirst.size(); ++a)
-      if (static_cast<int>(a % n_groups_) == color_) rearranged_sample(reqs[rfirst[a]].cfg);
-    world_.barrier();
+    bool stop = false;
+    for (std::size_t a = 0; a < rfirst.size() && !stop; ++a) {
+      if (static_cast<int>(a % n_groups_) != color_) continue;
+      if ((stop = group_stop())) break;
+      try {
+        rearranged_sample(reqs[rfirst[a]].cfg);
+      } catch (const Interrupted&) {
+        stop = true;
+      }
+    }
+    if (world_.sum(stop ? 1L : 0L) > 0)
+      throw Interrupted("interrupted by a signal while preparing samples; finished simulations are cached: run the same command again to continue");
   }
   // longest first (particles x strain as the cost), dealt to the least-loaded group
   std::vector<double> cost(todo.size());
@@ -370,10 +390,15 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
     owner[a] = g;
     load[g] += cost[a];
   }
+  bool stop = false;
+  long n_done = 0;
   for (std::size_t a : order) {
     if (owner[a] != color_) continue;
+    if ((stop = group_stop())) break;
     const std::size_t i = todo[a];
     SimResult r = run_one(reqs[i], keys[i]);
+    if ((stop = r.interrupted)) break;  // not cached: the same command runs it again
+    ++n_done;
     if (group_.is_master()) {
       write_result_file(path_of(i), r);
       if (verbose_) {
@@ -386,7 +411,12 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
       }
     }
   }
-  world_.barrier();
+  if (const long n_stop = world_.sum(stop ? 1L : 0L); n_stop > 0) {
+    const long done = world_.sum(group_.is_master() ? n_done : 0L);
+    throw Interrupted("interrupted by a signal: " + std::to_string(done) + " of this batch's " +
+                      std::to_string(todo.size()) + " simulation(s) finished and are cached with the earlier ones; "
+                      "run the same command again to continue");
+  }
   std::vector<SimResult> out(n);
   for (std::size_t i = 0; i < n; ++i) {
     out[i] = read_result_file(path_of(i));

@@ -513,11 +513,18 @@ void TriaxialTest::progress(bool force) {
   t_last_progress_ = t;
 }
 
-int TriaxialTest::run() {
+void install_halt_signal_handlers() {
   std::signal(SIGTERM, on_signal);
   std::signal(SIGUSR1, on_signal);
   std::signal(SIGINT, on_signal);
-  g_signal.store(0);
+}
+
+int pending_signal() { return g_signal.load(); }
+
+int TriaxialTest::run() {
+  // a signal that came before this run (between the tests of a calibration) halts it at once: the
+  // record is not cleared here
+  install_halt_signal_handlers();
   sim_->set_observer([this](Simulation& s) { observe(s); });
   t_start_ = t_last_progress_ = t_last_ckpt_ = t_last_results_ = now_s();
   step_at_start_ = sim_->step_count();

@@ -636,6 +636,6 @@ TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
   const CalibConfig iso = CalibConfig::from_string("[synthesize]\niso_tests = [[70.0, 25.0, 100.0, 800.0]]\n");
   ASSERT_EQ(iso.syn_iso_tests.size(), 1u);
   EXPECT_EQ(iso.syn_iso_tests[0], (std::vector<double>{70, 25, 100, 800}));
-  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0]]\n").find("two levels or more"), std::string::npos);
-  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 100.0, 50.0]]\n").find("must increase"), std::string::npos);
+  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0, 50.0]]\n").find("three levels or more"), std::string::npos);
+  EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0, 100.0, 50.0]]\n").find("must increase"), std::string::npos);
 }

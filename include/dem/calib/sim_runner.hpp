@@ -35,8 +35,17 @@ struct SimRequest {
   std::string label;                ///< for the log
 };
 
+/// A halt signal (SIGTERM, SIGINT, SIGUSR1: a batch system's time limit, Ctrl-C) stopped the
+/// simulations. Thrown by SimRunner::run on every rank together; the cache holds every simulation
+/// that finished (an interrupted one is not cached), so the same command continues from there.
+class Interrupted : public Error {
+ public:
+  using Error::Error;
+};
+
 struct SimResult {
   bool ok = false;
+  bool interrupted = false; ///< halted by a signal (never cached)
   std::string error;
   SimKind kind = SimKind::Shear;
   std::vector<double> x;   ///< shear: eps1 [%]; iso: p [kPa]
@@ -64,7 +73,9 @@ class SimRunner {
  public:
   /// Collective over `world`. ranks_per_sim ranks per group (the last group takes any remainder).
   SimRunner(const Comm& world, int ranks_per_sim, std::string cache_dir, bool verbose = true);
-  /// Run (or read from the cache) every request. Collective; every rank gets every result.
+  /// Run (or read from the cache) every request. Collective; every rank gets every result. After a
+  /// halt signal no group starts another simulation, the running ones checkpoint-halt and are
+  /// dropped, and every rank throws Interrupted.
   std::vector<SimResult> run(const std::vector<SimRequest>& reqs);
 
   const Comm& world() const { return world_; }
@@ -81,6 +92,8 @@ class SimRunner {
   int n_groups_ = 1, color_ = 0;
   std::string cache_;
   bool verbose_;
+  /// Whether this group must stop: a signal recorded on the group master (bcast: one decision per group).
+  bool group_stop();
   long n_run_ = 0, n_cached_ = 0;
   double sim_seconds_ = 0;
 };

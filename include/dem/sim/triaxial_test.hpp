@@ -47,6 +47,14 @@ struct RunOptions {
 inline constexpr int kExitHalted = 3;  ///< checkpointed and stopped (signal or step limit): resume with --restart
 inline constexpr int kExitFault = 4;   ///< a numerical fault was diagnosed (FaultError); the last good checkpoint is kept
 
+/// Halt signals (SIGTERM, SIGINT, SIGUSR1): once installed, a signal does not end the process; it
+/// is recorded, and a running TriaxialTest checkpoints and returns kExitHalted at its next step.
+/// TriaxialTest::run installs them; a caller that runs many tests (the calibration's SimRunner)
+/// installs them up front and asks pending_signal() between tests. The record is never cleared.
+void install_halt_signal_handlers();
+/// The last halt signal received (0: none).
+int pending_signal();
+
 class TriaxialTest {
  public:
   TriaxialTest(const Comm& comm, Config cfg, RunOptions opt);
