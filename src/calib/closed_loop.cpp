@@ -212,12 +212,11 @@ class Core {
   /// A preparation-only request (density table).
   SimRequest prep_request(const TableKey& key, double mu, long seed, const Model& m) const {
     TestInfo t;
-    static LabTest dummy;
+    LabTest dummy;  // request() reads it and keeps nothing of it
     dummy.id = "prep";
     dummy.rubber_pct = key.rc;
     dummy.sigma3_kPa = key.sigma;
     if (key.hd > 0) dummy.h_over_d = key.hd;
-    else dummy.h_over_d.reset();
     dummy.type = TestType::ISO;
     t.lab = &dummy;
     t.target.shear = false;
