@@ -44,6 +44,13 @@ std::vector<double> as_nums(const toml::value& v, const std::string& key) {
   for (const auto& e : v.as_array()) out.push_back(as_num(e, key));
   return out;
 }
+/// A list of rows of numbers (synthesize.tests, synthesize.iso_tests); `shape` names a row in the message.
+std::vector<std::vector<double>> as_num_rows(const toml::value& v, const std::string& key, const std::string& shape) {
+  if (!v.is_array()) throw InputError("calibration config: '" + key + "' must be a list of " + shape);
+  std::vector<std::vector<double>> out;
+  for (const auto& r : v.as_array()) out.push_back(as_nums(r, key));
+  return out;
+}
 std::vector<long> as_ints(const toml::value& v, const std::string& key) {
   if (!v.is_array()) throw InputError("calibration config: '" + key + "' must be a list of integers");
   std::vector<long> out;
@@ -192,10 +199,8 @@ const std::vector<Key>& keys() {
        "synthetic TC tests, rows [sigma3_kPa, Dr_pct] or [sigma3_kPa, Dr_pct, strain_rate_pct_per_min, H_over_D] "
        "(0 in the last two: leave the column out of that row; any nonzero puts the column in the manifest)",
        [](CalibConfig& c, const toml::value& v) {
-         if (!v.is_array()) throw InputError("calibration config: 'synthesize.tests' must be a list of [sigma3_kPa, Dr_pct]");
          c.syn_tests.clear();
-         for (const auto& r : v.as_array()) {
-           auto row = as_nums(r, "synthesize.tests");
+         for (auto row : as_num_rows(v, "synthesize.tests", "[sigma3_kPa, Dr_pct]")) {
            if (row.size() != 2 && row.size() != 4)
              throw InputError("calibration config: 'synthesize.tests' rows are [sigma3_kPa, Dr_pct] or "
                               "[sigma3_kPa, Dr_pct, strain_rate_pct_per_min, H_over_D]");
@@ -213,10 +218,8 @@ const std::vector<Key>& keys() {
        "synthetic isotropic compression tests (ISO), rows [Dr_pct, p1_kPa, p2_kPa, ...]: prepared at p1, then "
        "loaded through the increasing levels; written as p_kPa, void_ratio (noise: noise_v_pct on eps_v)",
        [](CalibConfig& c, const toml::value& v) {
-         if (!v.is_array()) throw InputError("calibration config: 'synthesize.iso_tests' must be a list of [Dr_pct, p1_kPa, p2_kPa, ...]");
          c.syn_iso_tests.clear();
-         for (const auto& r : v.as_array()) {
-           auto row = as_nums(r, "synthesize.iso_tests");
+         for (const auto& row : as_num_rows(v, "synthesize.iso_tests", "[Dr_pct, p1_kPa, p2_kPa, ...]")) {
            if (row.size() < 4)  // the dataset reader needs three points of a curve
              throw InputError("calibration config: 'synthesize.iso_tests' rows are [Dr_pct, p1_kPa, p2_kPa, p3_kPa, ...] (three levels or more)");
            range(row[0], 0, 100, "synthesize.iso_tests Dr");

@@ -188,10 +188,8 @@ class Core {
     std::vector<std::optional<double>> rates;
     for (const auto& t : tests) rates.push_back(t.target.shear ? t.lab->strain_rate_pct_per_min : std::nullopt);
     const std::vector<double> f = rate_factors(rates, cc_.rate_ref_pct_per_min);
+    const double ref = rate_reference(rates, cc_.rate_ref_pct_per_min);
     std::vector<std::string> notes;
-    double ref = 0;
-    for (std::size_t i = 0; i < tests.size(); ++i)
-      if (rates[i]) ref = *rates[i] / f[i];
     if (!(ref > 0)) return notes;  // no test gives a rate: every test at shear.inertial_number
     const double I0 = base_.get_real("shear.inertial_number");
     for (std::size_t i = 0; i < tests.size(); ++i) {

@@ -58,13 +58,18 @@ double DensityTable::mu_for(double Dr_pct, bool& clamped) const {
   return mu.back();
 }
 
-std::vector<double> rate_factors(const std::vector<std::optional<double>>& rates, double ref) {
+double rate_reference(const std::vector<std::optional<double>>& rates, double ref) {
   double slowest = std::numeric_limits<double>::infinity();
   for (const auto& r : rates)
     if (r) slowest = std::min(slowest, *r);
+  if (!std::isfinite(slowest)) return 0;
+  return ref > 0 ? ref : slowest;
+}
+
+std::vector<double> rate_factors(const std::vector<std::optional<double>>& rates, double ref_in) {
   std::vector<double> f(rates.size(), 1.0);
-  if (!std::isfinite(slowest)) return f;
-  if (!(ref > 0)) ref = slowest;
+  const double ref = rate_reference(rates, ref_in);
+  if (!(ref > 0)) return f;
   for (std::size_t i = 0; i < rates.size(); ++i)
     if (rates[i]) f[i] = *rates[i] / ref;
   return f;

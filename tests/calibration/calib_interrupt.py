@@ -10,7 +10,6 @@ parameters equal those of an uninterrupted run with its own cache. Fails on any 
   calib_interrupt.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml --work DIR
 """
 import argparse
-import glob
 import json
 import os
 import shutil
@@ -19,28 +18,14 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from calib_cache import cached_results  # noqa: E402
+
 SAFETY_S = 1800  # a hang guard, not a speed limit
 
 
 def fail(msg):
     sys.exit("FAIL: " + msg)
-
-
-def cached_results(cache):
-    out = []
-    for f in sorted(glob.glob(os.path.join(cache, "runs", "*.csv"))):
-        h, rows = {}, []
-        for line in open(f):
-            if line.startswith("#"):
-                k, _, v = line[1:].partition("=")
-                h[k.strip()] = v.strip()
-            elif line.strip() and line[0] not in "xX":
-                try:
-                    rows.append([float(c) for c in line.split(",")])
-                except ValueError:
-                    pass
-        out.append((f, h, rows))
-    return out
 
 
 def loop_cmd(a, data, out):

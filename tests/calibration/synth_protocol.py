@@ -10,7 +10,6 @@ about half the particles of the H/D 2 one. Fails on any of these.
 """
 import argparse
 import csv
-import glob
 import os
 import shutil
 import subprocess
@@ -18,6 +17,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from undeclared_effect import set_keys  # noqa: E402  (the study's own SECTION.KEY=VALUE setter)
+from calib_cache import cached_results  # noqa: E402
 
 ROWS = "[[50.0,70.0,0.1,2.0],[50.0,70.0,0.4,0.0],[50.0,70.0,0.1,1.0]]"
 ISO = "[[70.0,25.0,50.0,100.0]]"
@@ -25,20 +25,6 @@ ISO = "[[70.0,25.0,50.0,100.0]]"
 
 def fail(msg):
     sys.exit("FAIL: " + msg)
-
-
-def result_headers(cache):
-    out = []
-    for f in glob.glob(os.path.join(cache, "runs", "*.csv")):
-        h = {}
-        with open(f) as fh:
-            for line in fh:
-                if not line.startswith("#"):
-                    break
-                k, _, v = line[1:].partition("=")
-                h[k.strip()] = v.strip()
-        out.append(h)
-    return out
 
 
 def main():
@@ -77,7 +63,7 @@ def main():
     print(r.stdout)
     if r.returncode != 0 or "rate 0.4" not in r.stdout or "H/D 1" not in r.stdout or " ISO " not in r.stdout:
         fail(f"--check of the synthetic folder: exit {r.returncode}\n{r.stdout}{r.stderr}")
-    shear = [h for h in result_headers(cache) if h.get("kind") == "shear"]
+    shear = [h for _, h, _ in cached_results(cache) if h.get("kind") == "shear"]
     if len(shear) != 3:
         fail(f"{len(shear)} shear results in the cache, want 3")
     by_n = sorted(shear, key=lambda h: int(h["n_particles"]))

@@ -343,6 +343,8 @@ TEST(CalibStateMap, RateRatiosAndSlendernessBoxes) {
   EXPECT_EQ(rate_factors({O(0.5), O(0.1), O()}, 0), (std::vector<double>{5, 1, 1}));
   // an explicit reference
   EXPECT_EQ(rate_factors({O(0.5), O(0.1)}, 0.25), (std::vector<double>{2, 0.4}));
+  EXPECT_EQ(rate_reference({O(0.5), O(0.1), O()}, 0), 0.1);
+  EXPECT_EQ(rate_reference({O(), O()}, 0.25), 0);
   // H/D: lateral size kept, axial length H/D x the mean lateral size
   EXPECT_EQ(box_for_slenderness({80.0, 39.1, 39.1}, 1.0), (std::vector<double>{39.1, 39.1, 39.1}));
   EXPECT_EQ(box_for_slenderness({80.0, 30.0, 40.0}, 2.0), (std::vector<double>{70.0, 30.0, 40.0}));

@@ -43,6 +43,9 @@ struct DensityTable {
 /// slowest rate given; a test without a rate (nullopt) gets 1 (the reference rate). All 1 when no
 /// test gives a rate. The test then shears at shear.inertial_number x its factor.
 std::vector<double> rate_factors(const std::vector<std::optional<double>>& rates_pct_per_min, double ref_pct_per_min);
+/// The reference rate rate_factors divides by: ref_pct_per_min when > 0, else the slowest rate
+/// given; 0 when no test gives a rate.
+double rate_reference(const std::vector<std::optional<double>>& rates_pct_per_min, double ref_pct_per_min);
 
 /// The DEM box [mm] of a specimen of slenderness H/D: the lateral size (y, z) of `box_mm` kept, the
 /// axial length (x, the loading platens' axis) H/D x the mean lateral size.

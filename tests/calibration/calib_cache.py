@@ -1,0 +1,23 @@
+"""Reading dem_calibrate's simulation cache in the calibration tests (src/calib/sim_runner.cpp
+write_result_file: '# key = value' header lines, then x,y1,y2 rows)."""
+import glob
+import os
+
+
+def cached_results(cache):
+    """[(path, header dict, rows of floats)] of every result in <cache>/runs, sorted by path."""
+    out = []
+    for f in sorted(glob.glob(os.path.join(cache, "runs", "*.csv"))):
+        h, rows = {}, []
+        with open(f) as fh:
+            for line in fh:
+                if line.startswith("#"):
+                    k, _, v = line[1:].partition("=")
+                    h[k.strip()] = v.strip()
+                elif line.strip():
+                    try:
+                        rows.append([float(c) for c in line.split(",")])
+                    except ValueError:
+                        pass  # the column-name line
+        out.append((f, h, rows))
+    return out
