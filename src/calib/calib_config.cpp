@@ -236,6 +236,11 @@ const std::vector<Key>& keys() {
        [](CalibConfig& c, const toml::value& v) { c.syn_noise_v_pct = as_num(v, "synthesize.noise_v_pct"); range(c.syn_noise_v_pct, 0, 10, "synthesize.noise_v_pct"); }},
       {"synthesize.noise_seed", "7", "seed of the measurement noise",
        [](CalibConfig& c, const toml::value& v) { c.syn_seed = as_int(v, "synthesize.noise_seed"); }},
+      {"synthesize.specimens", "1",
+       "each synthetic test is the mean curve of this many DEM specimens (sample seeds 1000 + noise_seed + j, "
+       "none of them a loop seed): a laboratory specimen holds far more grains than a reduced DEM sample, so "
+       "its specimen-to-specimen scatter is smaller than one DEM sample's; 1 = one specimen per test",
+       [](CalibConfig& c, const toml::value& v) { c.syn_specimens = static_cast<int>(as_int(v, "synthesize.specimens")); range(c.syn_specimens, 1, 64, "synthesize.specimens"); }},
       {"synthesize.eps1_max_pct", "0.0", "axial strain range of the synthetic tests [%] (0 = objective.eps1_max_pct)",
        [](CalibConfig& c, const toml::value& v) { c.syn_eps1_max_pct = as_num(v, "synthesize.eps1_max_pct"); range(c.syn_eps1_max_pct, 0, 50, "synthesize.eps1_max_pct"); }},
       // ---- run

@@ -1410,17 +1410,22 @@ int Synth::run() {
   for (const auto& t : tests) tkeys.insert(t.table_key());
   const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, truth_);
   std::vector<SimRequest> rq;
-  const long sample_seed = 1000 + c.syn_seed;  // the lab specimen is not any of the loop's samples
+  // the lab specimens are none of the loop's samples: seeds 1000 + noise_seed + j, j < synthesize.specimens
+  const std::size_t n_spec = static_cast<std::size_t>(c.syn_specimens);
+  std::vector<long> sample_seeds;
+  for (std::size_t j = 0; j < n_spec; ++j) sample_seeds.push_back(1000 + c.syn_seed + static_cast<long>(j));
   for (std::size_t i = 0; i < tests.size(); ++i) {
     bool cl = false;
     tests[i].mu_prep = tables.at(tests[i].table_key()).mu_for(*labs[i].Dr0_pct, cl);
-    rq.push_back(request(tests[i], truth_, sample_seed, "truth"));
+    for (long seed : sample_seeds) rq.push_back(request(tests[i], truth_, seed, "truth"));
   }
-  log("synthesizing " + std::to_string(rq.size()) + " test(s)" + (effect_ ? " with an undeclared effect" : ""));
-  const std::vector<SimResult> res = run.run(rq);
+  log("synthesizing " + std::to_string(tests.size()) + " test(s)" + (effect_ ? " with an undeclared effect" : "") +
+      (n_spec > 1 ? ", each the mean of " + std::to_string(n_spec) + " specimens" : ""));
+  const std::vector<SimResult> runs = run.run(rq);
   // every rank holds every result: fail on all of them together (no rank left waiting)
-  for (std::size_t i = 0; i < res.size(); ++i)
-    if (!res[i].ok) throw NumericalError("synthetic test " + labs[i].id + " failed: " + res[i].error);
+  for (std::size_t r = 0; r < runs.size(); ++r)
+    if (!runs[r].ok) throw NumericalError("synthetic test " + labs[r / n_spec].id + " failed: " + runs[r].error);
+  const std::vector<SimResult> res = mean_curves(runs, n_spec);
   if (world_.is_master()) {
     std::mt19937_64 g(static_cast<std::uint64_t>(c.syn_seed));
     std::normal_distribution<double> nd(0.0, 1.0);
@@ -1470,7 +1475,9 @@ int Synth::run() {
       t["effect_values"] = v;
     }
     t["truth_parameters"] = truth_.json();
-    t["sample_seed"] = sample_seed;
+    t["sample_seed"] = sample_seeds.front();
+    t["sample_seeds"] = std::vector<double>(sample_seeds.begin(), sample_seeds.end());
+    t["specimens"] = c.syn_specimens;
     t["noise_q_over_sigma3"] = c.syn_noise_q;
     t["noise_epsv_pct"] = c.syn_noise_v_pct;
     t["command"] = o_.command_line;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace dem::calib {
 
@@ -15,6 +17,40 @@ double interp(const std::vector<double>& x, const std::vector<double>& y, double
   if (x1 <= x0) return y[i];
   const double t = (xq - x0) / (x1 - x0);
   return y[i - 1] + t * (y[i] - y[i - 1]);
+}
+
+std::vector<SimResult> mean_curves(const std::vector<SimResult>& runs, std::size_t per_group) {
+  if (per_group == 0 || runs.size() % per_group != 0)
+    throw std::invalid_argument("mean_curves: " + std::to_string(runs.size()) + " results are not groups of " + std::to_string(per_group));
+  if (per_group == 1) return runs;
+  std::vector<SimResult> out;
+  for (std::size_t g = 0; g < runs.size(); g += per_group) {
+    SimResult m = runs[g];
+    if (!m.ok) throw std::invalid_argument("mean_curves: a failed simulation (" + m.error + ")");
+    const double n = static_cast<double>(per_group);
+    for (std::size_t j = 1; j < per_group; ++j) {
+      const SimResult& r = runs[g + j];
+      if (!r.ok || r.kind != m.kind) throw std::invalid_argument("mean_curves: group members differ in kind or failed");
+      for (std::size_t k = 0; k < m.x.size(); ++k) {
+        m.y1[k] += interp(r.x, r.y1, m.x[k]);
+        m.y2[k] += interp(r.x, r.y2, m.x[k]);
+      }
+      m.e_iso += r.e_iso;
+      m.p_iso_kPa += r.p_iso_kPa;
+      m.inertial_number += r.inertial_number;
+    }
+    for (std::size_t k = 0; k < m.x.size(); ++k) {
+      m.y1[k] /= n;
+      m.y2[k] /= n;
+    }
+    m.e_iso /= n;
+    m.p_iso_kPa /= n;
+    m.inertial_number /= n;
+    m.key.clear();
+    m.cached = false;
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 
 void loading_envelope(const std::vector<double>& p, const std::vector<double>& e, std::vector<double>& pe,

@@ -4,12 +4,15 @@ identify"): `dem_calibrate --synthesize` with a strain-rate column, a second sle
 isotropic test. Checks the manifest it writes (columns, blank cells, ISO rows), that the dataset
 reads back (--check), and, from the cached simulation results, that the fast test sheared at a
 higher inertial number than the slow one at the same stress and that the H/D 1 specimen holds
-about half the particles of the H/D 2 one. Fails on any of these.
+about half the particles of the H/D 2 one. Then `synthesize.specimens = 3` without noise: the
+truth file lists three sample seeds, three specimens of the one test ran, and the written curve is
+their mean on the first specimen's strain grid. Fails on any of these.
 
   synth_protocol.py --exe build/bin/dem_calibrate --config tests/calibration/undeclared_tiny.toml --work DIR
 """
 import argparse
 import csv
+import json
 import os
 import shutil
 import subprocess
@@ -76,7 +79,58 @@ def main():
     inertial = sorted(float(h["inertial_number"]) for h in full)
     if len(inertial) != 2 or not inertial[1] > 2.0 * inertial[0]:
         fail(f"mean inertial numbers of the two H/D 2 tests {inertial}: the 4x faster one must shear faster")
+    specimens(a)
     print("PASS")
+
+
+def interp(x, y, xq):
+    if xq <= x[0]:
+        return y[0]
+    if xq >= x[-1]:
+        return y[-1]
+    for i in range(1, len(x)):
+        if x[i] >= xq:
+            t = (xq - x[i - 1]) / (x[i] - x[i - 1]) if x[i] > x[i - 1] else 1.0
+            return y[i - 1] + t * (y[i] - y[i - 1])
+    return y[-1]
+
+
+def specimens(a):
+    """Each synthetic test the mean of three specimens (no measurement noise)."""
+    cfg = os.path.join(a.work, "synth3.toml")
+    with open(cfg, "w") as f:
+        f.write(set_keys(open(a.config).read(), ["synthesize.tests=[[50.0,70.0]]", "synthesize.specimens=3",
+                                                 "synthesize.noise_q=0.0", "synthesize.noise_v_pct=0.0"]))
+    cache, data = os.path.join(a.work, "cache3"), os.path.join(a.work, "data3")
+    truth = os.path.join(a.work, "truth3.json")
+    r = subprocess.run([a.exe, "--synthesize", "--config", cfg, "--out", data, "--truth", truth, "--quiet"],
+                       env=dict(os.environ, DEM_CALIB_CACHE=cache), text=True, capture_output=True)
+    if r.returncode != 0:
+        fail(f"--synthesize with 3 specimens: exit {r.returncode}: {r.stderr[-2000:]}")
+    seeds = json.load(open(truth)).get("sample_seeds")
+    print("sample seeds:", seeds)
+    if seeds is None or len(seeds) != 3 or len(set(seeds)) != 3 or min(seeds) < 1000:
+        fail(f"truth file sample_seeds {seeds}: want three distinct seeds, none a loop seed")
+    runs = [rows for _, h, rows in cached_results(cache) if h.get("kind") == "shear"]
+    if len(runs) != 3:
+        fail(f"{len(runs)} shear results in the cache, want the 3 specimens")
+    lab = [[float(c) for c in line.split(",")] for line in open(os.path.join(data, "S01.csv")).readlines()[1:]]
+    x = [row[0] for row in lab]
+    first = [rr for rr in runs if len(rr) == len(x) and all(abs(p[0] - q) <= 1e-6 * max(1.0, abs(q)) for p, q in zip(rr, x))]
+    if not first:
+        fail("the written strain grid is none of the specimens' grids")
+    curves = [([p[0] for p in rr], [p[1] for p in rr], [p[2] for p in rr]) for rr in runs]
+    spread = max(abs(interp(c[0], c[1], x[-1]) - interp(curves[0][0], curves[0][1], x[-1])) for c in curves)
+    if not spread > 1e-3:
+        fail(f"the three specimens end at the same q/sigma3 (spread {spread}): the seeds did not differ")
+    worst = 0.0
+    for xi, v, q in ((row[0], row[1], row[2]) for row in lab):
+        mq = sum(interp(c[0], c[1], xi) for c in curves) / 3 * 50.0
+        mv = sum(interp(c[0], c[2], xi) for c in curves) / 3
+        worst = max(worst, abs(q - mq) / max(1.0, abs(mq)), abs(v - mv) / max(1.0, abs(mv)))
+    print(f"specimen spread of q/sigma3 at the last strain {spread:.4f}; written curve against the mean: {worst:.2e}")
+    if worst > 1e-6:
+        fail(f"the written curve is not the mean of the three specimens (worst relative difference {worst:.3e})")
 
 
 if __name__ == "__main__":

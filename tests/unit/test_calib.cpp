@@ -243,6 +243,39 @@ TEST(CalibObjective, InterpolationHoldsEnds) {
   EXPECT_DOUBLE_EQ(interp(x, y, 9.0), 30.0);
 }
 
+TEST(CalibObjective, MeanCurvesAverageEachGroupOnItsFirstMembersGrid) {
+  auto shear = [](std::vector<double> x, std::vector<double> y1, std::vector<double> y2, double e) {
+    SimResult r;
+    r.ok = true;
+    r.x = std::move(x);
+    r.y1 = std::move(y1);
+    r.y2 = std::move(y2);
+    r.e_iso = e;
+    return r;
+  };
+  // group 1: two specimens on different strain grids (the second a line y1 = x, y2 = 2x)
+  const SimResult a = shear({0.0, 1.0, 2.0}, {0.0, 1.0, 4.0}, {0.0, 0.0, 0.0}, 0.60);
+  const SimResult b = shear({0.0, 0.5, 1.5, 2.5}, {0.0, 0.5, 1.5, 2.5}, {0.0, 1.0, 3.0, 5.0}, 0.70);
+  // group 2: a specimen that ends early is held at its last value
+  const SimResult c = shear({0.0, 1.0, 2.0}, {1.0, 1.0, 1.0}, {2.0, 2.0, 2.0}, 0.50);
+  const SimResult d = shear({0.0, 1.0}, {3.0, 5.0}, {0.0, 4.0}, 0.50);
+  const std::vector<SimResult> m = mean_curves({a, b, c, d}, 2);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0].x, a.x);
+  EXPECT_DOUBLE_EQ(m[0].y1[1], (1.0 + 1.0) / 2);
+  EXPECT_DOUBLE_EQ(m[0].y1[2], (4.0 + 2.0) / 2);
+  EXPECT_DOUBLE_EQ(m[0].y2[2], (0.0 + 4.0) / 2);
+  EXPECT_DOUBLE_EQ(m[0].e_iso, 0.65);
+  EXPECT_DOUBLE_EQ(m[1].y1[2], (1.0 + 5.0) / 2);
+  EXPECT_DOUBLE_EQ(m[1].y2[1], (2.0 + 4.0) / 2);
+  // one specimen per test returns the input; a count that is not a multiple of the group fails
+  EXPECT_EQ(mean_curves({a, b}, 1)[1].x, b.x);
+  EXPECT_THROW(mean_curves({a, b, c}, 2), std::invalid_argument);
+  SimResult bad = b;
+  bad.ok = false;
+  EXPECT_THROW(mean_curves({a, bad}, 2), std::invalid_argument);
+}
+
 TEST(CalibObjective, GridTargetAndNormalisedRmse) {
   LabTest t;
   t.id = "A";
@@ -640,4 +673,8 @@ TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_EQ(iso.syn_iso_tests[0], (std::vector<double>{70, 25, 100, 800}));
   EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0, 50.0]]\n").find("three levels or more"), std::string::npos);
   EXPECT_NE(msg("[synthesize]\niso_tests = [[70.0, 25.0, 100.0, 50.0]]\n").find("must increase"), std::string::npos);
+  // specimens per synthetic test: 1 by default, at least 1
+  EXPECT_EQ(CalibConfig().syn_specimens, 1);
+  EXPECT_EQ(CalibConfig::from_string("[synthesize]\nspecimens = 4\n").syn_specimens, 4);
+  EXPECT_NE(msg("[synthesize]\nspecimens = 0\n").find("synthesize.specimens"), std::string::npos);
 }

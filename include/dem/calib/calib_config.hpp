@@ -83,6 +83,7 @@ struct CalibConfig {
   double syn_noise_q = 0.02;     ///< noise std of q/sigma3 (absolute)
   double syn_noise_v_pct = 0.05; ///< noise std of eps_v [%]
   long syn_seed = 7;             ///< noise seed (the DEM samples use [calibration] seeds)
+  int syn_specimens = 1;         ///< each "lab" curve is the mean of this many DEM specimens (seeds 1000 + noise_seed + j)
   double syn_eps1_max_pct = 0;   ///< strain range of the synthetic tests (0: objective.eps1_max_pct)
   std::map<std::string, double> syn_truth;      ///< base parameters of the "truth" (default: base config)
   // [run]

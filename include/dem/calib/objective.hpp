@@ -51,6 +51,12 @@ struct TestResidual {
 
 /// Linear interpolation of (x, y) at xq, holding the end values outside; x increasing.
 double interp(const std::vector<double>& x, const std::vector<double>& y, double xq);
+/// Mean curves of groups of `per_group` consecutive simulations (the synthesizer's several specimens
+/// per lab test): each group's curve on its first member's x, the others' y interpolated there (a
+/// curve that ends before x is held at its last value, as interp does). Scalars (e_iso, p_iso,
+/// inertial number) are the group mean, n_particles and steps the first member's. per_group 1
+/// returns the input. Every result must be ok and the count a multiple of per_group.
+std::vector<SimResult> mean_curves(const std::vector<SimResult>& runs, std::size_t per_group);
 /// Monotone loading envelope of an isotropic curve (points where p exceeds every earlier p).
 void loading_envelope(const std::vector<double>& p, const std::vector<double>& e, std::vector<double>& pe,
                       std::vector<double>& ee);
