@@ -156,6 +156,14 @@ add_test(NAME calib_interrupt
 # Fails unless a signal stops the loop with exit 3, only complete simulations are cached, and the
 # same command then finishes with the answer of an uninterrupted run.
 set_tests_properties(calib_interrupt PROPERTIES LABELS "calibration" PROCESSORS 2 ENVIRONMENT "${DEM_REG_ENV}")
+add_test(NAME calib_remap_effects
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/remap_effects.py
+          --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE}
+          --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_remap_effects)
+# Fails unless, with mapping.remap, a confirmed candidate (hertz) gets density tables measured with
+# it on and its own preparations, and mapping.remap_effects = false keeps the base model's.
+set_tests_properties(calib_remap_effects PROPERTIES LABELS "calibration" PROCESSORS 2 ENVIRONMENT "${DEM_REG_ENV}")
 add_test(NAME calib_undeclared_cohesion
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
           --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2

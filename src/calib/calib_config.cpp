@@ -132,6 +132,11 @@ const std::vector<Key>& keys() {
                                  "parameters, map every test again and continue the staged calibration "
                                  "(mapping.remap_maxeval evaluations per stage)",
        [](CalibConfig& c, const toml::value& v) { c.remap = as_bool(v, "mapping.remap"); }},
+      {"mapping.remap_effects", "true",
+       "with mapping.remap: each confirmed candidate effect is a different numerical material, so its joint refit "
+       "prepares the samples with density tables measured with the effect on (at the best point of its "
+       "Gauss-Newton line); false = every candidate uses the base model's tables",
+       [](CalibConfig& c, const toml::value& v) { c.remap_effects = as_bool(v, "mapping.remap_effects"); }},
       {"mapping.remap_maxeval", "6", "BOBYQA evaluations per stage after the remap (0: remap and evaluate only)",
        [](CalibConfig& c, const toml::value& v) { c.remap_maxeval = static_cast<int>(as_int(v, "mapping.remap_maxeval")); range(c.remap_maxeval, 0, 100000, "mapping.remap_maxeval"); }},
       // ---- calibration

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <memory>
 #include <numeric>
 #include <random>
 #include <set>
@@ -57,6 +58,9 @@ struct Model {
   std::vector<double> x;
   const Effect* effect = nullptr;
   std::vector<double> ev;
+  /// Its own preparation friction per test (index into the loop's tests), measured with its effect
+  /// on (mapping.remap_effects); null = the loop's current mapping (TestInfo::mu_prep).
+  std::shared_ptr<const std::vector<double>> mu_prep;
   double get(const std::string& k) const {
     for (std::size_t i = 0; i < keys.size(); ++i)
       if (keys[i] == k) return x[i];
@@ -261,8 +265,11 @@ class Core {
                              const std::vector<int>& which, const std::vector<long>& seeds, const std::string& tag) const {
     std::vector<SimRequest> rq;
     for (std::size_t mi = 0; mi < models.size(); ++mi)
-      for (int t : which)
-        for (long s : seeds) rq.push_back(request(tests[t], models[mi], s, tag + (models.size() > 1 ? "#" + std::to_string(mi) : "")));
+      for (int t : which) {
+        TestInfo ti = tests[t];
+        if (models[mi].mu_prep) ti.mu_prep = models[mi].mu_prep->at(static_cast<std::size_t>(t));
+        for (long s : seeds) rq.push_back(request(ti, models[mi], s, tag + (models.size() > 1 ? "#" + std::to_string(mi) : "")));
+      }
     std::vector<SimResult> res = run.run(rq);
     std::vector<Eval> out(models.size());
     std::size_t k = 0;
@@ -765,6 +772,7 @@ int Loop::run() {
     bool from_probe = false;  ///< confirmed without a usable screen (no gain): its line runs at the probe
     bool at_off = false;      ///< its confirmed point has the effect off: a base-model point, never a winner
     Model point;
+    std::map<TableKey, DensityTable> tables;  ///< its own density tables (mapping.remap_effects), else empty
   };
   std::vector<Cand> cands;
   for (std::size_t k = 0; k < candidates_.size(); ++k) {
@@ -860,6 +868,18 @@ int Loop::run() {
         if (le[i].J < le[best].J) best = i;
       cd.J_line = le[best].J;
       cd.step_line = kSteps[best - kLine * k];
+      if (c.remap && c.remap_effects) {
+        // the candidate is another numerical material: its own void-ratio range and preparation
+        // friction for each test's relative density (item 1), measured at the best point of its line
+        log("remapping the density with '" + cd.e->name + "' on (mapping.remap_effects)");
+        cd.tables = density_tables(run, tkeys, line_models[best]);
+        auto mu = std::make_shared<std::vector<double>>();
+        for (const auto& t : tests_) {
+          bool cl = false;
+          mu->push_back(cd.tables.at(t.table_key()).mu_for(t.Dr_lab, cl));
+        }
+        line_models[best].mu_prep = mu;
+      }
       cd.point = calibrate(run, line_models[best], {joint_stage(cd.e)}, c.confirm_maxeval, 0.5 * c.rho_begin, conf_traces);
     }
     if (c.confirm_null)
@@ -1078,6 +1098,8 @@ int Loop::run() {
     nz["block_rho"] = noise.block_rho;
     dg["noise"] = nz;
     dg["J_base"] = E0.J;
+    // the lowest final / base ratio the seed scatter allows: a model without error scores ~ the noise-only J
+    dg["floor_ratio"] = std::sqrt(noise.noise_ssr()) / J_null;
     Json nr = Json::object();
     nr["enabled"] = c.confirm_null;
     nr["J"] = J_null;
@@ -1115,6 +1137,10 @@ int Loop::run() {
         x["confirm_effect_off"] = cd.at_off;
         x["confirm_explained_share"] = explained_share(cd.J_conf, J_null, J_noise);
         if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
+        if (cd.point.mu_prep) {  // mapping.remap_effects: its own tables and preparations
+          x["density_tables"] = tables_json(cd.tables);
+          x["mu_prep"] = *cd.point.mu_prep;
+        }
       }
       cj.push_back(x);
     }
@@ -1202,7 +1228,7 @@ int Loop::run() {
     if (c.remap) {
       md << "**Remapped** (mapping.remap): the tables above are measured with the calibrated base parameters; the "
             "staged calibration then continued for "
-         << c.remap_maxeval << " evaluations per stage with the new preparations, and every later run (the `start` "
+         << c.remap_maxeval << " evaluations per stage with the new preparations, and every later base-model run (the `start` "
             "model included) uses them. At the start parameters the range was: ";
       for (const auto& [key, tb] : tables_start)
         md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa: e " << fixed(tb.e_min(), 4) << "-"
@@ -1210,6 +1236,18 @@ int Loop::run() {
       md << "mu_prep per test (start -> remapped): ";
       for (std::size_t i = 0; i < tests_.size(); ++i)
         md << (i ? ", " : "") << tests_[i].lab->id << " " << num(mu_start[i], 3) << " -> " << num(tests_[i].mu_prep, 3);
+      md << ".\n\n";
+    }
+    if (winner && final_model.mu_prep) {
+      md << "**Remapped with the winner** (mapping.remap_effects): '" << winner->e->name
+         << "' makes another numerical material, so its refit and the `final` model prepare with tables measured with it on ("
+            "at the best point of its Gauss-Newton line): ";
+      for (const auto& [key, tb] : winner->tables)
+        md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
+           << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
+      md << "mu_prep per test (base -> with " << winner->e->name << "): ";
+      for (std::size_t i = 0; i < tests_.size(); ++i)
+        md << (i ? ", " : "") << tests_[i].lab->id << " " << num(tests_[i].mu_prep, 3) << " -> " << num(final_model.mu_prep->at(i), 3);
       md << ".\n\n";
     }
     md << "| test | set | type | sigma3 [kPa] | RC [%] | Dr lab [%] | mu_prep | e DEM | Dr DEM [%] |\n|---|---|---|---|---|---|---|---|---|\n";
@@ -1262,7 +1300,11 @@ int Loop::run() {
     md << "Noise: " << noise.n_seeds << " seeds at the calibrated point; noise-only J = " << fixed(std::sqrt(noise.noise_ssr()), 4)
        << " (for the mean of " << c.seeds.size() << " seed(s)); " << noise.n << " residual points, n_eff = " << fixed(noise.n_eff, 1)
        << ". Base J = " << fixed(E0.J, 4) << ", whitened SSR = " << num(ssr0, 5) << ". Criterion " << c.criterion
-       << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter).\n\n";
+       << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter). "
+       << "A model without error scores about the noise-only J on these samples (more, since the lab curves carry "
+          "their own scatter), so no effect can bring J below about "
+       << fixed(std::sqrt(noise.noise_ssr()) / J_null, 2) << " of the best base model's (noise-only J / J "
+       << fixed(J_null, 4) << ").\n\n";
     md << "Confirmation: each of the best " << c.confirm_top << " screened candidates (and every switch, e.g. hertz, whatever its screen) is run along its Gauss-Newton line "
           "(0.5, 1, 2 x the step; a candidate whose screen shows no gain: 0.5, 1, 2 x its probe value from the base point) "
           "and refitted jointly with the base parameters from the best point of the line ("

@@ -146,6 +146,8 @@ def main():
     print(f"\nwinner: {dg['winner']}  (synthesized: {a.effect})")
     print(f"calibration J: start {e['start']['calibration_J']:.4f}  base {jb:.4f}  final {jf}")
     print(f"validation  J: start {e['start'].get('validation_J')}  base {vb}  final {vf}")
+    if "floor_ratio" in dg:
+        print(f"noise-only J {dg['noise']['noise_J']:.4f}: the seed scatter allows final / base down to ~{dg['floor_ratio']:.2f}")
     print(f"runtime: {rep['runtime']}")
     ok = True
     if dg["winner"] != a.effect:

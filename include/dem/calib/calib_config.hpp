@@ -55,6 +55,7 @@ struct CalibConfig {
   double rate_ref_pct_per_min = 0; ///< rate of the config's shear.inertial_number (0: the dataset's slowest)
   bool remap = false;              ///< measure the tables again at the calibrated point and continue
   int remap_maxeval = 6;           ///< evaluations per stage after the remap
+  bool remap_effects = true;       ///< (with remap) each confirmed candidate prepares with its own tables
   // [calibration]
   std::vector<long> seeds = {1};
   int maxeval = 20;

@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""mapping.remap_effects (issue 7 item 1 for a candidate effect): with mapping.remap, a confirmed
+candidate is another numerical material, so its joint refit prepares the samples with density
+tables measured with the effect on. Synthesizes Hertz data with the tiny config, runs the loop with
+hertz the only candidate, and checks that
+  - the report gives the candidate its own tables and a preparation friction per test, and at least
+    one differs from the base model's by more than 1 % (Hertz contacts pack differently);
+  - the cache holds one more set of preparation runs than the base mapping needs (start + remap);
+  - with mapping.remap_effects = false (same cache) the candidate has no tables of its own and no
+    further preparation run is made.
+Fails on any of these.
+
+  remap_effects.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml --work DIR
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from undeclared_effect import set_keys  # noqa: E402
+from calib_cache import cached_results  # noqa: E402
+
+LOOP = ["mapping.remap=true", "mapping.remap_maxeval=2", "calibration.maxeval=6", "diagnosis.confirm_maxeval=4",
+        'diagnosis.candidates=["hertz"]']
+
+
+def fail(msg):
+    sys.exit("FAIL: " + msg)
+
+
+def preps(cache):
+    return sum(1 for _, h, _ in cached_results(cache) if h.get("kind") == "iso")
+
+
+def loop(a, env, mpi, name, sets):
+    cfg = os.path.join(a.work, name + ".toml")
+    with open(cfg, "w") as f:
+        f.write(set_keys(open(a.config).read(), LOOP + sets))
+    out = os.path.join(a.work, name)
+    r = subprocess.run(mpi + [a.exe, "--data", os.path.join(a.work, "data"), "--config", cfg, "--out", out, "--no-plot",
+                              "--quiet"], env=env, text=True, capture_output=True)
+    if r.returncode != 0:
+        fail(f"loop {name}: exit {r.returncode}: {r.stderr[-3000:]}")
+    rep = json.load(open(os.path.join(out, "report.json")))
+    cand = [c for c in rep["diagnosis"]["candidates"] if c["effect"] == "hertz"]
+    if len(cand) != 1 or not cand[0].get("confirmed"):
+        fail(f"loop {name}: hertz was not confirmed ({cand})")
+    return rep, cand[0]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--exe", required=True)
+    ap.add_argument("--mpiexec", default="mpiexec")
+    ap.add_argument("--np", type=int, default=2)
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--work", required=True)
+    a = ap.parse_args()
+    shutil.rmtree(a.work, ignore_errors=True)
+    os.makedirs(a.work)
+    cache = os.path.join(a.work, "cache")
+    env = dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+    mpi = [a.mpiexec, "-n", str(a.np), "--oversubscribe"] if a.np > 1 else []
+    syn = os.path.join(a.work, "synth.toml")
+    with open(syn, "w") as f:
+        f.write(open(a.config).read().rstrip() + '\neffect = "hertz"\n')
+    r = subprocess.run(mpi + [a.exe, "--synthesize", "--config", syn, "--out", os.path.join(a.work, "data"),
+                              "--truth", os.path.join(a.work, "truth.json"), "--quiet"], env=env, text=True,
+                       capture_output=True)
+    if r.returncode != 0:
+        fail(f"--synthesize: exit {r.returncode}: {r.stderr[-2000:]}")
+    n_synth = preps(cache)  # the lab's own tables (true material)
+
+    rep, c = loop(a, env, mpi, "with", [])
+    tests = rep["tests"]
+    n_keys = len(rep["density_tables"])
+    n_mu = len(rep["density_tables"][0]["mu_prep"])
+    n_with = preps(cache) - n_synth
+    print(f"preparation runs: synthesis {n_synth}, loop {n_with} ({n_keys} table(s) x {n_mu} mu_prep)")
+    if "mu_prep" not in c or "density_tables" not in c:
+        fail("mapping.remap_effects: the hertz candidate has no density tables of its own in report.json")
+    if len(c["mu_prep"]) != len(tests) or len(c["density_tables"]) != n_keys:
+        fail(f"candidate mu_prep {c['mu_prep']} / {len(c['density_tables'])} tables for {len(tests)} tests, {n_keys} keys")
+    base_mu = [t["mu_prep"] for t in tests]
+    rel = [abs(x - y) / max(abs(y), 1e-12) for x, y in zip(c["mu_prep"], base_mu)]
+    print("mu_prep base:", base_mu, " with hertz:", c["mu_prep"])
+    if not max(rel) > 0.01:
+        fail(f"the hertz tables give the base model's preparations (largest relative difference {max(rel):.3g})")
+    if n_with != 3 * n_keys * n_mu:
+        fail(f"{n_with} preparation runs in the loop, want {3 * n_keys * n_mu} (start, remap, hertz)")
+
+    before = preps(cache)
+    _, c2 = loop(a, env, mpi, "without", ["mapping.remap_effects=false"])
+    if "mu_prep" in c2 or "density_tables" in c2:
+        fail("mapping.remap_effects = false: the candidate still has its own tables")
+    if preps(cache) != before:
+        fail(f"mapping.remap_effects = false made {preps(cache) - before} preparation run(s)")
+    print("PASS")
+
+
+if __name__ == "__main__":
+    main()
