@@ -906,7 +906,7 @@ int Loop::run() {
       // be credited to an effect it does not use: the larger platen study, cohesion f -> 0).
       cd.at_off = effect_is_off(cd.point.ev, cd.e->params);
       if (cd.at_off && c.confirm_null && cd.ssr_conf < ssr_null && cd.J_conf < J_null) {
-        null_model = cd.point;
+        null_model = cd.point;  // with mapping.remap_effects it keeps the preparations it was refitted with
         null_model.effect = nullptr;
         null_model.ev.clear();
         J_null = cd.J_conf;
@@ -1099,7 +1099,7 @@ int Loop::run() {
     dg["noise"] = nz;
     dg["J_base"] = E0.J;
     // the lowest final / base ratio the seed scatter allows: a model without error scores ~ the noise-only J
-    dg["floor_ratio"] = std::sqrt(noise.noise_ssr()) / J_null;
+    dg["floor_ratio"] = J_null > 0 ? Json(std::sqrt(noise.noise_ssr()) / J_null) : Json();
     Json nr = Json::object();
     nr["enabled"] = c.confirm_null;
     nr["J"] = J_null;
@@ -1303,7 +1303,7 @@ int Loop::run() {
        << " (penalty " << num(penalty(1, noise, c.criterion), 3) << " per parameter). "
        << "A model without error scores about the noise-only J on these samples (more, since the lab curves carry "
           "their own scatter), so no effect can bring J below about "
-       << fixed(std::sqrt(noise.noise_ssr()) / J_null, 2) << " of the best base model's (noise-only J / J "
+       << (J_null > 0 ? fixed(std::sqrt(noise.noise_ssr()) / J_null, 2) : std::string("-")) << " of the best base model's (noise-only J / J "
        << fixed(J_null, 4) << ").\n\n";
     md << "Confirmation: each of the best " << c.confirm_top << " screened candidates (and every switch, e.g. hertz, whatever its screen) is run along its Gauss-Newton line "
           "(0.5, 1, 2 x the step; a candidate whose screen shows no gain: 0.5, 1, 2 x its probe value from the base point) "
