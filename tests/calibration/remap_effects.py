@@ -20,7 +20,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from undeclared_effect import set_keys  # noqa: E402
+from undeclared_effect import mpi_env, mpi_prefix, set_keys  # noqa: E402
 from calib_cache import cached_results  # noqa: E402
 
 LOOP = ["mapping.remap=true", "mapping.remap_maxeval=2", "calibration.maxeval=6", "diagnosis.confirm_maxeval=4",
@@ -62,9 +62,8 @@ def main():
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
     cache = os.path.join(a.work, "cache")
-    env = dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
-    mpi = [a.mpiexec, "-n", str(a.np), "--oversubscribe"] if a.np > 1 else []
+    env = mpi_env(cache)
+    mpi = mpi_prefix(a.mpiexec, a.np)
     syn = os.path.join(a.work, "synth.toml")
     with open(syn, "w") as f:
         f.write(open(a.config).read().rstrip() + '\neffect = "hertz"\n')

@@ -58,6 +58,17 @@ def set_keys(text, sets):
     return text
 
 
+def mpi_env(cache):
+    """Environment of a dem_calibrate run with its own cache: MPI allowed as root, oversubscribed."""
+    return dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+                OMPI_MCA_rmaps_base_oversubscribe="1")
+
+
+def mpi_prefix(mpiexec, np):
+    """The launcher words before the executable (none for one rank)."""
+    return [mpiexec, "-n", str(np), "--oversubscribe"] if np > 1 else []
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--exe", required=True)
@@ -88,8 +99,7 @@ def main():
             p = os.path.join(a.work, x)
             shutil.rmtree(p) if os.path.isdir(p) else os.remove(p)
     os.makedirs(a.work, exist_ok=True)
-    env = dict(os.environ, DEM_CALIB_CACHE=cache, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
+    env = mpi_env(cache)
 
     text = set_keys(open(a.config).read(), a.protocol)
     if re.search(r"^\s*effect\s*=", text, re.M):
@@ -109,7 +119,7 @@ def main():
     open(syn_cfg, "w").write(text.rstrip() + "\n" + extra)
     open(loop_cfg, "w").write(set_keys(text, a.set))
 
-    mpi = [a.mpiexec, "-n", str(a.np), "--oversubscribe"] if a.np > 1 else []
+    mpi = mpi_prefix(a.mpiexec, a.np)
     data = os.path.join(a.work, "data")
     truth = os.path.join(a.work, "truth.json")
     run(mpi + [a.exe, "--synthesize", "--config", syn_cfg, "--out", data, "--truth", truth, "--quiet"], env)
