@@ -5,6 +5,8 @@
 //   mpirun -n 2 dem_calibrate --synthesize --config calib.toml --out DATASET_DIR [--truth FILE]
 //   dem_calibrate --print-config          (every calibration key with its default)
 //   dem_calibrate --check --data FOLDER   (read and check a dataset, print what it holds)
+//   mpirun -n 2 dem_calibrate --data DATASET --config calib.toml --identify TRUTH --out DIR
+//                                         (what a synthesized dataset lets the loop identify)
 // Exit codes: 0 done, 2 bad input (nothing written), 3 stopped by a signal (SIGTERM, SIGINT,
 // SIGUSR1; finished simulations are cached: the same command continues), 1 any other error.
 #include <CLI/CLI.hpp>
@@ -39,6 +41,9 @@ int main(int argc, char** argv) {
   app.add_option("--python", lo.python, "python with matplotlib for the figures")->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress lines");
   app.add_flag("--print-config", print_config, "print every calibration key with its default and meaning");
+  app.add_option("--identify", lo.identify,
+                 "truth file of a --synthesize dataset: say whether the loop can identify its effect here "
+                 "(identify.md, identify.json in --out) instead of running the loop");
   app.add_flag("--check", check, "read and check the dataset (and config), print a summary, write nothing");
   try {
     app.parse(argc, argv);

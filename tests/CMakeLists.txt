@@ -164,6 +164,14 @@ add_test(NAME calib_remap_effects
 # Fails unless, with mapping.remap, a confirmed candidate (hertz) gets density tables measured with
 # it on and its own preparations, and mapping.remap_effects = false keeps the base model's.
 set_tests_properties(calib_remap_effects PROPERTIES LABELS "calibration" PROCESSORS 2 ENVIRONMENT "${DEM_REG_ENV}")
+add_test(NAME calib_identify
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/identify.py
+          --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE}
+          --config ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_tiny.toml
+          --work ${CMAKE_CURRENT_BINARY_DIR}/calib_identify)
+# Fails unless dem_calibrate --identify separates the effect's signal, what a base refit cannot absorb
+# and the seed floor on synthesized cohesion data as its report says, and rejects bad truth files.
+set_tests_properties(calib_identify PROPERTIES LABELS "calibration" PROCESSORS 2 ENVIRONMENT "${DEM_REG_ENV}")
 add_test(NAME calib_undeclared_cohesion
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration/undeclared_effect.py
           --exe $<TARGET_FILE:dem_calibrate> --mpiexec ${MPIEXEC_EXECUTABLE} --np 2

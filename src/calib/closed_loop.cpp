@@ -308,12 +308,69 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
 
 bool near(double a, double b, double rel) { return std::fabs(a - b) <= rel * std::max(std::fabs(a), std::fabs(b)) + 1e-12; }
 
+/// The truth file of dem_calibrate --synthesize (what --identify reads back).
+struct TruthFile {
+  std::string path;
+  Model model;              ///< the true parameters with the synthesized effect on (if any)
+  std::vector<long> seeds;  ///< the lab specimens' sample seeds
+  double sigma_ref_kPa = 0; ///< the reference stress the effect was applied with (0: not recorded)
+};
+
+TruthFile read_truth_file(const std::string& path, const Config& base) {
+  const std::string what = "--identify: truth file '" + path + "'";
+  std::ifstream f(path);
+  if (!f) throw InputError(what + " cannot be read");
+  TruthFile t;
+  t.path = path;
+  try {
+    const Json j = Json::parse(f);
+    auto need = [&](const char* k) -> const Json& {
+      if (!j.contains(k)) throw InputError(what + " has no '" + k + "' (write it with dem_calibrate --synthesize)");
+      return j.at(k);
+    };
+    const Json& tp = need("truth_parameters");
+    if (!tp.is_object()) throw InputError(what + ": 'truth_parameters' is not an object");
+    for (auto it = tp.begin(); it != tp.end(); ++it) {
+      const std::string k = it.key();
+      if (k.rfind("effect:", 0) == 0) {
+        const Effect& e = find_effect(k.substr(7));
+        t.model.effect = &e;
+        for (const auto& p : e.params) {
+          if (!it.value().contains(p.name)) throw InputError(what + ": effect " + e.name + " has no value of " + p.name);
+          t.model.ev.push_back(it.value().at(p.name).get<double>());
+        }
+      } else {
+        base.get_real(k);  // an unknown solver key is an error naming it
+        t.model.set(k, it.value().get<double>());
+      }
+    }
+    if (j.contains("sample_seeds")) {
+      for (const auto& x : j.at("sample_seeds")) t.seeds.push_back(static_cast<long>(x.get<double>()));
+    } else {
+      t.seeds.push_back(static_cast<long>(need("sample_seed").get<double>()));
+    }
+    if (t.seeds.empty()) throw InputError(what + ": 'sample_seeds' is empty");
+    if (j.contains("effect_context")) t.sigma_ref_kPa = j.at("effect_context").value("sigma_ref_kPa", 0.0);
+  } catch (const Json::exception& e) {
+    throw InputError(what + ": " + e.what());
+  }
+  return t;
+}
+
 class Loop : public Core {
  public:
   Loop(const Comm& world, const LoopOptions& o, CalibConfig cc) : Core(world, std::move(cc), o.verbose), o_(o) {
     const Config& b = base_;
     ds_ = read_dataset(o_.data, o_.manifest, DensityPair{b.get_real("sample.density_sand"), b.get_real("sample.density_rubber")});
     plan();
+    if (!o_.identify.empty()) {
+      truth_ = read_truth_file(o_.identify, base_);
+      for (long s : truth_.seeds)
+        if (std::find(cc_.seeds.begin(), cc_.seeds.end(), s) != cc_.seeds.end() ||
+            std::find(cc_.noise_seeds.begin(), cc_.noise_seeds.end(), s) != cc_.noise_seeds.end())
+          throw InputError("--identify: sample seed " + std::to_string(s) + " is both a lab specimen's (" + truth_.path +
+                           ") and one of calibration.seeds / diagnosis.noise_seeds");
+    }
   }
 
   int run();
@@ -326,12 +383,18 @@ class Loop : public Core {
       if (cal ? tests_[i].cal : tests_[i].val) v.push_back(static_cast<int>(i));
     return v;
   }
+  /// Staged BOBYQA from `start`; each evaluation runs every stage test at `seeds` ({} = calibration.seeds).
   Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, double rho_begin,
-                  Json& trace);
+                  Json& trace, const std::vector<long>& seeds = {});
+  /// Create the (empty) output folder: the same rule for the loop and --identify. Collective.
+  void open_output() const;
+  /// dem_calibrate --identify: what a synthesized dataset lets the loop identify (closed_loop.hpp).
+  int identify();
   Json structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const;
   void write_report(const std::string& dir, const Json& rep, const std::string& md) const;
 
   LoopOptions o_;
+  TruthFile truth_;  ///< --identify only
   Dataset ds_;
   std::vector<TestInfo> tests_;
   std::vector<std::string> notes_;
@@ -526,7 +589,8 @@ void Loop::plan() {
 }
 
 Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval,
-                      double rho_begin, Json& trace) {
+                      double rho_begin, Json& trace, const std::vector<long>& seeds) {
+  const std::vector<long>& sd = seeds.empty() ? cc_.seeds : seeds;
   Model m = start;
   for (const auto& st : stages) {
     ParamSpace sp;
@@ -548,7 +612,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
         else
           mm.set(sp.p[i].key, x[i]);
       }
-      const Eval e = std::move(evaluate(run, tests_, {mm}, st.tests, cc_.seeds, st.name + " it" + std::to_string(++it))[0]);
+      const Eval e = std::move(evaluate(run, tests_, {mm}, st.tests, sd, st.name + " it" + std::to_string(++it))[0]);
       std::string xs;
       for (std::size_t i = 0; i < x.size(); ++i) xs += " " + sp.p[i].key + "=" + num(x[i]);
       log("stage " + st.name + " eval " + std::to_string(it) + ": J = " + fixed(e.J, 4) + " at" + xs);
@@ -662,10 +726,7 @@ void Loop::write_report(const std::string& dir, const Json& rep, const std::stri
   std::ofstream(dir + "/report.md") << md;
 }
 
-int Loop::run() {
-  const double t0 = now_s();
-  const CalibConfig& c = cc_;
-  // ---- the output folder: everything has been read and checked by now
+void Loop::open_output() const {
   std::string err;
   if (world_.is_master()) {
     try {
@@ -678,6 +739,13 @@ int Loop::run() {
   }
   world_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
+}
+
+int Loop::run() {
+  const double t0 = now_s();
+  const CalibConfig& c = cc_;
+  if (!o_.identify.empty()) return identify();
+  open_output();  // everything has been read and checked by now
   SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
   log("dataset " + ds_.folder + " (" + std::to_string(ds_.tests.size()) + " tests, fingerprint " + ds_.fingerprint() +
       "); " + std::to_string(run.n_groups()) + " simulation group(s); cache " + run.cache_dir());
@@ -1349,6 +1417,163 @@ int Loop::run() {
 
 // ---------------------------------------------------------------- synthesizer
 
+// ---- dem_calibrate --identify (closed_loop.hpp): on a synthesized dataset, with common random
+// numbers (the lab's own specimens), how much of the effect the base parameters cannot absorb, and
+// how low the seed scatter lets J fall on the loop's samples: can the loop halve J here?
+int Loop::identify() {
+  const double t0 = now_s();
+  const CalibConfig& c = cc_;
+  open_output();
+  SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
+  log("identifiability of " + ds_.folder + " against " + truth_.path + "; " + std::to_string(run.n_groups()) +
+      " simulation group(s); cache " + run.cache_dir());
+  const std::vector<int> cal = indices(true);
+  Model on = truth_.model;
+  for (const auto& p : base_params_) {
+    bool has = false;
+    for (const auto& k : on.keys) has |= k == p.key;
+    if (!has) on.set(p.key, *p.x0);  // a free parameter the truth does not set: the loop's start
+  }
+  Model off = on;
+  off.effect = nullptr;
+  off.ev.clear();
+  std::string sigma_note;
+  if (truth_.sigma_ref_kPa > 0) {
+    ectx_.sigma_ref_kPa = truth_.sigma_ref_kPa;  // the effect as the synthesizer applied it
+  } else {  // an older truth file: the synthesizer's rule, the median sigma3 of the shear tests
+    std::vector<double> s3;
+    for (const auto& t : tests_)
+      if (t.target.shear) s3.push_back(t.lab->sigma3_kPa);
+    std::sort(s3.begin(), s3.end());
+    if (!s3.empty()) ectx_.sigma_ref_kPa = s3[s3.size() / 2];
+    sigma_note = "the truth file records no effect_context; sigma_ref = " + num(ectx_.sigma_ref_kPa) +
+                 " kPa, the median sigma3 of the shear tests (the synthesizer's rule)";
+    log("note: " + sigma_note);
+  }
+  // the lab's preparations: density tables of the true material, the synthesizer's own
+  std::set<TableKey> tkeys;
+  for (const auto& t : tests_) tkeys.insert(t.table_key());
+  const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, on);
+  for (auto& t : tests_) t.mu_prep = tables.at(t.table_key()).mu_for(t.Dr_lab, t.clamped);
+
+  // 1. common random numbers: the truth and the truth without its effect on the lab's specimens
+  const std::vector<Eval> crn = evaluate(run, tests_, {on, off}, cal, truth_.seeds, "identify-crn");
+  const double J_meas = crn[0].J, J_signal = crn[1].J;
+  log("effect signal: J " + fixed(J_signal, 4) + " with the effect off (the truth itself " + fixed(J_meas, 4) +
+      ": the measurement noise)");
+  // 2. a base refit on the same specimens: what the base parameters cannot absorb
+  Json traces = Json::array();
+  const Model refit = calibrate(run, off, stages_, c.maxeval, c.rho_begin, traces, truth_.seeds);
+  const Eval er = std::move(evaluate(run, tests_, {refit}, cal, truth_.seeds, "identify-refit")[0]);
+  const double U = er.J;
+  // 3. the floor: the truth on the loop's samples (calibration.seeds and diagnosis.noise_seeds)
+  std::vector<long> fseeds = c.seeds;
+  fseeds.insert(fseeds.end(), c.noise_seeds.begin(), c.noise_seeds.end());
+  const Eval ef = std::move(evaluate(run, tests_, {on}, cal, fseeds, "identify-floor")[0]);
+  std::vector<std::vector<double>> per_seed;
+  for (const auto& ps : ef.per_seed) per_seed.push_back(stacked(ps, c));
+  const SeedFloor floor = seed_floor(per_seed);
+  const int K = static_cast<int>(c.seeds.size());
+  const double F = floor.J(K), ratio = best_ratio(U, F);
+  const int need = seeds_needed(floor, U, 0.5);
+  std::string verdict;
+  // below 0.4 a refit that stops short of the truth (a DEM objective's false minima, docs/calibration.md)
+  // still halves J; between 0.4 and 0.5 only a refit to within the floor does
+  if (ratio <= 0.4)
+    verdict = "halving is within reach with calibration.seeds (" + std::to_string(K) + " sample(s) per test)";
+  else if (ratio <= 0.5)
+    verdict = "halving is at the edge with calibration.seeds (" + std::to_string(K) + " sample(s) per test): only a "
+              "refit to within the floor halves J" + (seeds_needed(floor, U, 0.4) > 0 ? "; " + std::to_string(seeds_needed(floor, U, 0.4)) +
+              " samples per test would give a ratio of 0.4" : std::string());
+  else if (need > 0)
+    verdict = "halving needs the mean of at least " + std::to_string(need) + " samples per test (calibration.seeds; " +
+              std::to_string(K) + " now)";
+  else
+    verdict = "no number of loop samples halves J: the part of the floor that does not average out (" +
+              fixed(std::sqrt(floor.B), 4) + ": the lab specimens' own scatter, the noise) is too large against what the "
+              "base cannot absorb; more lab specimens (synthesize.specimens), larger samples or a stronger effect";
+  log("after a base refit: J " + fixed(U, 4) + "; floor on " + std::to_string(K) + " loop sample(s) " + fixed(F, 4) +
+      " -> best final / base ~" + fixed(ratio, 2) + ": " + verdict);
+
+  if (world_.is_master()) {
+    Json rep = Json::object();
+    rep["tool"] = "dem_calibrate --identify";
+    rep["command"] = o_.command_line;
+    rep["dataset"] = ds_.folder;
+    rep["truth_file"] = truth_.path;
+    rep["calibration_config"] = o_.config;
+    rep["truth"] = on.json();
+    rep["sigma_ref_kPa"] = ectx_.sigma_ref_kPa;
+    if (!sigma_note.empty()) rep["note"] = sigma_note;
+    Json ids = Json::array();
+    for (int i : cal) ids.push_back(tests_[i].lab->id);
+    rep["calibration_tests"] = ids;
+    rep["lab_seeds"] = std::vector<double>(truth_.seeds.begin(), truth_.seeds.end());
+    rep["J_truth_lab_seeds"] = J_meas;
+    rep["J_effect_off_lab_seeds"] = J_signal;
+    rep["J_base_refit_lab_seeds"] = U;
+    rep["absorbed_share"] = J_signal > 0 ? 1.0 - (U * U) / (J_signal * J_signal) : 0.0;
+    rep["base_refit"] = refit.json();
+    rep["base_refit_trace"] = traces;
+    Json fj = Json::object();
+    fj["seeds"] = std::vector<double>(fseeds.begin(), fseeds.end());
+    fj["A"] = floor.A;
+    fj["B"] = floor.B;
+    fj["J_per_seed"] = [&] {
+      Json a = Json::array();
+      for (const auto& ps : ef.per_seed) a.push_back(objective(ps));
+      return a;
+    }();
+    Json byk = Json::object();
+    for (int k : {1, 2, 4, 8, 16}) byk[std::to_string(k)] = floor.J(k);
+    fj["J_of_K"] = byk;
+    rep["floor"] = fj;
+    rep["loop_samples"] = K;
+    rep["J_floor"] = F;
+    rep["predicted_base_J"] = std::sqrt(U * U + F * F);
+    rep["best_ratio"] = ratio;
+    rep["samples_needed_to_halve"] = need;
+    rep["halving_within_reach"] = ratio <= 0.5;
+    rep["samples_for_ratio_0.4"] = seeds_needed(floor, U, 0.4);
+    rep["verdict"] = verdict;
+    Json pt = Json::array();
+    for (std::size_t i = 0; i < cal.size(); ++i) {
+      Json row = Json::object();
+      row["test_id"] = tests_[cal[i]].lab->id;
+      row["E_truth"] = crn[0].mean[i].err;
+      row["E_effect_off"] = crn[1].mean[i].err;
+      row["E_base_refit"] = er.mean[i].err;
+      pt.push_back(row);
+    }
+    rep["per_test"] = pt;
+    rep["wall_seconds"] = now_s() - t0;
+    std::ostringstream md;
+    md << "# Identifiability of " << ds_.folder << "\n\n"
+       << "Truth: " << on.json().dump() << " (" << truth_.path << "); calibration tests: " << cal.size()
+       << "; the lab's " << truth_.seeds.size() << " specimen(s) are seeds " << truth_.seeds.front() << " .. "
+       << truth_.seeds.back() << ".\n\n"
+       << "| | J (calibration tests) |\n|---|---|\n"
+       << "| the truth on the lab's specimens (measurement noise only) | " << fixed(J_meas, 4) << " |\n"
+       << "| its effect off, same specimens (the effect's signal) | " << fixed(J_signal, 4) << " |\n"
+       << "| after a base refit, same specimens (what the base cannot absorb, U) | " << fixed(U, 4) << " |\n"
+       << "| the truth on the loop's " << K << " sample(s) per test (the floor, F) | " << fixed(F, 4) << " |\n"
+       << "| a base model on the loop's samples, about sqrt(U^2 + F^2) | " << fixed(std::sqrt(U * U + F * F), 4) << " |\n\n"
+       << "Best final / base ratio ~ F / sqrt(U^2 + F^2) = " << fixed(ratio, 2) << ": " << verdict << ".\n\n"
+       << "Floor from " << fseeds.size() << " loop seeds: J(K) = sqrt(B + A/K), A = " << num(floor.A) << " (averages out), B = "
+       << num(floor.B) << " (does not); J(1) " << fixed(floor.J(1), 4) << ", J(2) " << fixed(floor.J(2), 4) << ", J(4) "
+       << fixed(floor.J(4), 4) << ", J(8) " << fixed(floor.J(8), 4) << ".\n\n"
+       << "Base refit on the lab's specimens: " << refit.json().dump() << ". The density mapping is the true material's "
+       << "throughout (the loop remaps with its own tables), so these figures isolate the effect's mechanics.\n";
+    std::ofstream(o_.out + "/identify.json") << rep.dump(1);
+    std::ofstream(o_.out + "/identify.md") << md.str();
+    std::printf("identify: signal %.4f, after a base refit %.4f, floor %.4f on %d sample(s) -> best ratio %.2f: %s\n",
+                J_signal, U, F, K, ratio, verdict.c_str());
+    std::fflush(stdout);
+  }
+  world_.barrier();
+  return 0;
+}
+
 class Synth : public Core {
  public:
   Synth(const Comm& world, const SynthOptions& o, CalibConfig cc) : Core(world, std::move(cc), o.verbose), o_(o) {
@@ -1520,6 +1745,9 @@ int Synth::run() {
     t["sample_seed"] = sample_seeds.front();
     t["sample_seeds"] = std::vector<double>(sample_seeds.begin(), sample_seeds.end());
     t["specimens"] = c.syn_specimens;
+    Json ec = Json::object();
+    ec["sigma_ref_kPa"] = ectx_.sigma_ref_kPa;  // what the effect's parameter is scaled with (effects.hpp)
+    t["effect_context"] = ec;
     t["noise_q_over_sigma3"] = c.syn_noise_q;
     t["noise_epsv_pct"] = c.syn_noise_v_pct;
     t["command"] = o_.command_line;

@@ -101,6 +101,41 @@ int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, doubl
   return w;
 }
 
+double SeedFloor::J(int K) const { return std::sqrt(std::max(0.0, B + A / std::max(K, 1))); }
+
+SeedFloor seed_floor(const std::vector<std::vector<double>>& per_seed) {
+  const std::size_t S = per_seed.size();
+  if (S < 2) throw InputError("seed floor needs residuals of at least two seeds");
+  const std::size_t n = per_seed.front().size();
+  for (const auto& v : per_seed)
+    if (v.size() != n) throw InputError("seed floor: residual vectors differ in length");
+  SeedFloor f;
+  f.n_seeds = static_cast<int>(S);
+  double mean2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double m = 0;
+    for (std::size_t s = 0; s < S; ++s) m += per_seed[s][i];
+    m /= static_cast<double>(S);
+    double v = 0;
+    for (std::size_t s = 0; s < S; ++s) v += (per_seed[s][i] - m) * (per_seed[s][i] - m);
+    f.A += v / static_cast<double>(S - 1);
+    mean2 += m * m;
+  }
+  f.B = std::max(0.0, mean2 - f.A / static_cast<double>(S));
+  return f;
+}
+
+double best_ratio(double U, double F) {
+  const double b = std::sqrt(U * U + F * F);
+  return b > 0 ? F / b : 1.0;
+}
+
+int seeds_needed(const SeedFloor& f, double U, double target, int k_max) {
+  for (int K = 1; K <= k_max; ++K)
+    if (best_ratio(U, f.J(K)) <= target) return K;
+  return 0;
+}
+
 double penalty(int k, const NoiseModel& noise, const std::string& criterion) {
   return criterion == "bic" ? k * std::log(std::max(noise.n_eff, 1.0)) : 2.0 * k;
 }

@@ -12,7 +12,7 @@
    error before and after is printed (and must not grow).
 
   undeclared_effect.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml \
-      --effect platen [--value 0.5] --work DIR [--np 2] [--set calibration.maxeval=16 ...]
+      --effect platen [--value 0.5] --work DIR [--np 2] [--set calibration.maxeval=16 ...] [--identify]
 """
 import argparse
 import csv
@@ -81,6 +81,9 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--max-ratio", type=float, default=0.5)
     ap.add_argument("--keep-cache", action="store_true", help="reuse <work>/cache (development)")
+    ap.add_argument("--identify", action="store_true",
+                    help="before the loop, run dem_calibrate --identify on the synthesized data (<work>/identify): "
+                         "the effect's signal, what a base refit cannot absorb, the seed floor, the best ratio")
     ap.add_argument("--candidates", default="",
                     help="comma-separated candidate effects replacing the config's diagnosis.candidates (the study)")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -142,6 +145,12 @@ def main():
     tj = json.load(open(truth))
     print("truth:", json.dumps(tj.get("effect_values")), json.dumps(tj.get("truth_parameters")))
 
+    idj = None
+    if a.identify:
+        ido = os.path.join(a.work, "identify")
+        run(mpi + [a.exe, "--data", data, "--config", loop_cfg, "--identify", truth, "--out", ido, "--quiet"], env)
+        idj = json.load(open(os.path.join(ido, "identify.json")))
+
     out = os.path.join(a.work, "report")
     run(mpi + [a.exe, "--data", data, "--config", loop_cfg, "--out", out, "--no-plot"], env)
     rep = json.load(open(os.path.join(out, "report.json")))
@@ -158,6 +167,10 @@ def main():
     print(f"validation  J: start {e['start'].get('validation_J')}  base {vb}  final {vf}")
     if "floor_ratio" in dg:
         print(f"noise-only J {dg['noise']['noise_J']:.4f}: the seed scatter allows final / base down to ~{dg['floor_ratio']:.2f}")
+    if idj:
+        print(f"identify: signal {idj['J_effect_off_lab_seeds']:.4f}, after a base refit {idj['J_base_refit_lab_seeds']:.4f}, "
+              f"floor {idj['J_floor']:.4f} -> predicted base J {idj['predicted_base_J']:.4f}, best ratio {idj['best_ratio']:.2f} "
+              f"(the loop: base {jb:.4f}, ratio {jf / jb if jf is not None and jb else float('nan'):.2f})")
     print(f"runtime: {rep['runtime']}")
     ok = True
     if dg["winner"] != a.effect:

@@ -561,6 +561,51 @@ TEST(CalibDiagnosis, ScreeningFindsTheEffectBeyondTheBaseDirections) {
   EXPECT_NEAR(sw.gain, 0.0, 1e-12);
 }
 
+TEST(CalibDiagnosis, SeedFloorSplitsTheScatterThatAveragesOutFromTheRest) {
+  // r_s = mu + e_s: a common part mu (the lab specimens' own scatter, |mu|^2 = B) and a per-seed part
+  // e_s of variance sigma^2 per element (A = n sigma^2): J(K)^2 = B + A / K
+  const int n = 400, S = 64;
+  std::mt19937 g(11);
+  std::normal_distribution<double> nd(0, 1);
+  std::vector<double> mu(n);
+  for (auto& x : mu) x = 0.004 * nd(g);
+  double B = 0;
+  for (double x : mu) B += x * x;
+  const double sigma = 0.006, A = n * sigma * sigma;
+  std::vector<std::vector<double>> per_seed(S, mu);
+  for (auto& v : per_seed)
+    for (auto& x : v) x += sigma * nd(g);
+  const SeedFloor f = seed_floor(per_seed);
+  EXPECT_EQ(f.n_seeds, S);
+  EXPECT_NEAR(f.A, A, 0.05 * A);
+  EXPECT_NEAR(f.B, B, 0.1 * B);
+  EXPECT_NEAR(f.J(4), std::sqrt(B + A / 4), 0.05 * std::sqrt(B + A / 4));
+  EXPECT_GT(f.J(1), f.J(4));
+  EXPECT_GT(f.J(4), std::sqrt(f.B));  // never below the part that does not average out
+  // identical seeds: nothing averages out, and B is all of it
+  const SeedFloor same = seed_floor(std::vector<std::vector<double>>(3, mu));
+  EXPECT_NEAR(same.A, 0.0, 1e-15);
+  EXPECT_NEAR(same.B, B, 1e-12);
+  EXPECT_THROW(seed_floor({mu}), InputError);
+  EXPECT_THROW(seed_floor({mu, std::vector<double>(n - 1)}), InputError);
+}
+
+TEST(CalibDiagnosis, BestRatioAndTheSeedsItNeeds) {
+  EXPECT_NEAR(best_ratio(0.0, 0.1), 1.0, 1e-12);           // nothing to explain
+  EXPECT_NEAR(best_ratio(0.3, 0.4), 0.8, 1e-12);           // base 0.5, perfect model 0.4
+  EXPECT_NEAR(best_ratio(std::sqrt(3.0), 1.0), 0.5, 1e-12);  // halving needs U >= sqrt(3) F
+  EXPECT_EQ(best_ratio(0.0, 0.0), 1.0);
+  SeedFloor f;
+  f.A = 0.04;  // J(1) = 0.2 without B
+  f.B = 0.0;
+  // U = 0.21: halving needs F^2 <= U^2 / 3 = 0.0147 -> K >= 0.04 / 0.0147 = 2.7
+  EXPECT_EQ(seeds_needed(f, 0.21, 0.5), 3);
+  EXPECT_EQ(seeds_needed(f, 1.0, 0.5), 1);
+  f.B = 0.02;  // B > U^2 / 3: no number of seeds halves it
+  EXPECT_EQ(seeds_needed(f, 0.21, 0.5), 0);
+  EXPECT_EQ(seeds_needed(f, 0.0, 0.5), 0);
+}
+
 TEST(CalibOptimiser, BobyqaFindsTheMinimumOfABoundedQuadratic) {
   ParamSpace sp;
   sp.p = {FreeParam{"a", 1e6, 1e9, true}, FreeParam{"b", 0, 1, false}};

@@ -27,6 +27,16 @@ struct LoopOptions {
   std::string plot_script;   ///< "" = <source>/tools/calib_report.py
   std::string command_line;  ///< recorded in the report
   bool verbose = true;
+  /// The truth file of a dataset written by run_synthesize: run the identifiability check instead of
+  /// the loop (dem_calibrate --identify). With common random numbers (the lab's own specimen seeds)
+  /// it measures the effect's signal (J of the truth with its effect off), what a base refit cannot
+  /// absorb (U: J after BOBYQA over the loop's free parameters, effect off), and the floor (F: J of
+  /// the truth itself on the mean of the loop's calibration.seeds; diagnosis.seed_floor splits the
+  /// scatter of calibration.seeds + diagnosis.noise_seeds into the part that averages out and the
+  /// rest). A base model scores about sqrt(U^2 + F^2) and a perfect one F, so the loop can halve J
+  /// only if F / sqrt(U^2 + F^2) <= 1/2; identify.md / identify.json say whether, and how many
+  /// samples per test would. Writes only those two files.
+  std::string identify;
 };
 
 /// The whole loop. Collective over `world`. Returns 0 on success; throws InputError on bad input

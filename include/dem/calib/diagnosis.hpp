@@ -74,6 +74,30 @@ double explained_share(double J, double J_null, double J_noise);
 /// within the seed scatter: nothing is left to explain).
 int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, double J_noise, double min_explained);
 
+/// Identifiability (dem_calibrate --identify): how low the seed scatter lets the objective of the
+/// mean of K DEM samples fall against the lab curves. per_seed[s] = stacked residual of the TRUE
+/// model at sample seed s (S >= 2 seeds). With r_bar the seed mean,
+///   A = sum_i var_s(r_s,i)  (unbiased: 1/(S-1)),  the part that falls as 1/K (the DEM samples' scatter),
+///   B = max(0, |r_bar|^2 - A/S),                    the part that does not (the lab specimens'
+///                                                  own scatter, measurement noise, any mapping bias),
+/// and the expected J of the mean of K samples is J(K) = sqrt(B + A/K).
+struct SeedFloor {
+  double A = 0, B = 0;
+  int n_seeds = 0;
+  double J(int K) const;
+};
+SeedFloor seed_floor(const std::vector<std::vector<double>>& per_seed);
+
+/// The lowest final / base ratio a loop can reach when the base model leaves the unabsorbable part U
+/// of the effect (its J after a base refit with common random numbers) on top of the floor F:
+/// F / sqrt(U^2 + F^2) (a base model scores about sqrt(U^2 + F^2), a perfect one F). 1 when both are 0.
+double best_ratio(double U, double F);
+
+/// The smallest K (number of DEM samples per test in calibration.seeds) with best_ratio(U, f.J(K)) <=
+/// target, searching K = 1 .. k_max; 0 when none reaches it (the part B alone is too large: more lab
+/// specimens, a larger sample or a stronger effect are needed, not more seeds).
+int seeds_needed(const SeedFloor& f, double U, double target, int k_max = 1024);
+
 /// Whitened SSR, |r / sd|^2.
 double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise);
 /// Parameter penalty of the criterion.
