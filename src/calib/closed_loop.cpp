@@ -183,6 +183,12 @@ class Core {
     return r;
   }
 
+  /// The preparation friction that reaches test t's relative density in `tables` (state_map.hpp);
+  /// `clamped` says whether the target lay outside the table's range.
+  static double mu_prep_for(const std::map<TableKey, DensityTable>& tables, const TestInfo& t, bool& clamped) {
+    return tables.at(t.table_key()).mu_for(t.Dr_lab, clamped);
+  }
+
   /// The DEM box of a specimen of slenderness H/D (state_map.hpp).
   std::vector<double> box_for(double hd) const { return box_for_slenderness(base_.get_list("sample.box_mm"), hd); }
 
@@ -760,7 +766,7 @@ int Loop::run() {
   for (const auto& t : tests_) tkeys.insert(t.table_key());
   std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, m0);
   auto map_tests = [&] {
-    for (auto& t : tests_) t.mu_prep = tables.at(t.table_key()).mu_for(t.Dr_lab, t.clamped);
+    for (auto& t : tests_) t.mu_prep = mu_prep_for(tables, t, t.clamped);
   };
   map_tests();
 
@@ -944,7 +950,7 @@ int Loop::run() {
         auto mu = std::make_shared<std::vector<double>>();
         for (const auto& t : tests_) {
           bool cl = false;
-          mu->push_back(cd.tables.at(t.table_key()).mu_for(t.Dr_lab, cl));
+          mu->push_back(mu_prep_for(cd.tables, t, cl));
         }
         line_models[best].mu_prep = mu;
       }
@@ -1415,8 +1421,6 @@ int Loop::run() {
   return 0;
 }
 
-// ---------------------------------------------------------------- synthesizer
-
 // ---- dem_calibrate --identify (closed_loop.hpp): on a synthesized dataset, with common random
 // numbers (the lab's own specimens), how much of the effect the base parameters cannot absorb, and
 // how low the seed scatter lets J fall on the loop's samples: can the loop halve J here?
@@ -1454,7 +1458,7 @@ int Loop::identify() {
   std::set<TableKey> tkeys;
   for (const auto& t : tests_) tkeys.insert(t.table_key());
   const std::map<TableKey, DensityTable> tables = density_tables(run, tkeys, on);
-  for (auto& t : tests_) t.mu_prep = tables.at(t.table_key()).mu_for(t.Dr_lab, t.clamped);
+  for (auto& t : tests_) t.mu_prep = mu_prep_for(tables, t, t.clamped);
 
   // 1. common random numbers: the truth and the truth without its effect on the lab's specimens
   const std::vector<Eval> crn = evaluate(run, tests_, {on, off}, cal, truth_.seeds, "identify-crn");
@@ -1574,6 +1578,8 @@ int Loop::identify() {
   return 0;
 }
 
+// ---------------------------------------------------------------- synthesizer
+
 class Synth : public Core {
  public:
   Synth(const Comm& world, const SynthOptions& o, CalibConfig cc) : Core(world, std::move(cc), o.verbose), o_(o) {
@@ -1634,6 +1640,7 @@ void Synth::make_tests(std::vector<LabTest>& labs, std::vector<TestInfo>& tests)
     labs[i].rubber_pct = base_.get_real("sample.rubber_content_pct");
     labs[i].type = type;
     tests[i].lab = &labs[i];
+    tests[i].Dr_lab = Dr;
     tests[i].target.shear = type != TestType::ISO;
   };
   for (std::size_t i = 0; i < n_tc; ++i) {  // TC rows [sigma3, Dr, rate, H/D] (0: not given)
@@ -1683,7 +1690,7 @@ int Synth::run() {
   for (std::size_t j = 0; j < n_spec; ++j) sample_seeds.push_back(1000 + c.syn_seed + static_cast<long>(j));
   for (std::size_t i = 0; i < tests.size(); ++i) {
     bool cl = false;
-    tests[i].mu_prep = tables.at(tests[i].table_key()).mu_for(*labs[i].Dr0_pct, cl);
+    tests[i].mu_prep = mu_prep_for(tables, tests[i], cl);
     for (long seed : sample_seeds) rq.push_back(request(tests[i], truth_, seed, "truth"));
   }
   log("synthesizing " + std::to_string(tests.size()) + " test(s)" + (effect_ ? " with an undeclared effect" : "") +
