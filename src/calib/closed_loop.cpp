@@ -1479,7 +1479,7 @@ int Loop::identify() {
   const SeedFloor floor = seed_floor(per_seed);
   const int K = static_cast<int>(c.seeds.size());
   const double F = floor.J(K), ratio = best_ratio(U, F);
-  const int need = seeds_needed(floor, U, 0.5);
+  const int need = seeds_needed(floor, U, 0.5), need04 = seeds_needed(floor, U, 0.4);
   std::string verdict;
   // below 0.4 a refit that stops short of the truth (a DEM objective's false minima, docs/calibration.md)
   // still halves J; between 0.4 and 0.5 only a refit to within the floor does
@@ -1487,7 +1487,7 @@ int Loop::identify() {
     verdict = "halving is within reach with calibration.seeds (" + std::to_string(K) + " sample(s) per test)";
   else if (ratio <= 0.5)
     verdict = "halving is at the edge with calibration.seeds (" + std::to_string(K) + " sample(s) per test): only a "
-              "refit to within the floor halves J" + (seeds_needed(floor, U, 0.4) > 0 ? "; " + std::to_string(seeds_needed(floor, U, 0.4)) +
+              "refit to within the floor halves J" + (need04 > 0 ? "; " + std::to_string(need04) +
               " samples per test would give a ratio of 0.4" : std::string());
   else if (need > 0)
     verdict = "halving needs the mean of at least " + std::to_string(need) + " samples per test (calibration.seeds; " +
@@ -1538,7 +1538,7 @@ int Loop::identify() {
     rep["best_ratio"] = ratio;
     rep["samples_needed_to_halve"] = need;
     rep["halving_within_reach"] = ratio <= 0.5;
-    rep["samples_for_ratio_0.4"] = seeds_needed(floor, U, 0.4);
+    rep["samples_for_ratio_0.4"] = need04;
     rep["verdict"] = verdict;
     Json pt = Json::array();
     for (std::size_t i = 0; i < cal.size(); ++i) {

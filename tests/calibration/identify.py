@@ -23,7 +23,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from undeclared_effect import mpi_env, mpi_prefix, set_keys  # noqa: E402
+from undeclared_effect import launcher_args, mpi_env, mpi_prefix, set_keys, synthesize_quiet  # noqa: E402
 
 SYN = ["synthesize.specimens=2"]
 LOOP = ["calibration.maxeval=6"]
@@ -52,10 +52,7 @@ def identify(a, env, mpi, cfg, truth, name, expect_rc=0):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--exe", required=True)
-    ap.add_argument("--mpiexec", default="mpiexec")
-    ap.add_argument("--np", type=int, default=2)
-    ap.add_argument("--config", required=True)
+    launcher_args(ap)
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     shutil.rmtree(a.work, ignore_errors=True)
@@ -67,10 +64,7 @@ def main():
     with open(syn, "w") as f:
         f.write(set_keys(text, SYN).rstrip() + '\neffect = "cohesion"\nvalues = { "cohesion.f" = 1.0 }\n')
     truth = os.path.join(a.work, "truth.json")
-    r = subprocess.run(mpi + [a.exe, "--synthesize", "--config", syn, "--out", os.path.join(a.work, "data"),
-                              "--truth", truth, "--quiet"], env=env, text=True, capture_output=True)
-    if r.returncode != 0:
-        fail(f"--synthesize: exit {r.returncode}: {r.stderr[-2000:]}")
+    synthesize_quiet(mpi, a.exe, syn, os.path.join(a.work, "data"), truth, env)
     t = json.load(open(truth))
     if t.get("effect_context", {}).get("sigma_ref_kPa") != 100.0:
         fail(f"truth file: effect_context {t.get('effect_context')}, want sigma_ref_kPa 100 (median of 50/200/100)")

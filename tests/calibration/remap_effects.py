@@ -20,7 +20,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from undeclared_effect import mpi_env, mpi_prefix, set_keys  # noqa: E402
+from undeclared_effect import launcher_args, mpi_env, mpi_prefix, set_keys, synthesize_quiet  # noqa: E402
 from calib_cache import cached_results  # noqa: E402
 
 LOOP = ["mapping.remap=true", "mapping.remap_maxeval=2", "calibration.maxeval=6", "diagnosis.confirm_maxeval=4",
@@ -53,10 +53,7 @@ def loop(a, env, mpi, name, sets):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--exe", required=True)
-    ap.add_argument("--mpiexec", default="mpiexec")
-    ap.add_argument("--np", type=int, default=2)
-    ap.add_argument("--config", required=True)
+    launcher_args(ap)
     ap.add_argument("--work", required=True)
     a = ap.parse_args()
     shutil.rmtree(a.work, ignore_errors=True)
@@ -67,11 +64,7 @@ def main():
     syn = os.path.join(a.work, "synth.toml")
     with open(syn, "w") as f:
         f.write(open(a.config).read().rstrip() + '\neffect = "hertz"\n')
-    r = subprocess.run(mpi + [a.exe, "--synthesize", "--config", syn, "--out", os.path.join(a.work, "data"),
-                              "--truth", os.path.join(a.work, "truth.json"), "--quiet"], env=env, text=True,
-                       capture_output=True)
-    if r.returncode != 0:
-        fail(f"--synthesize: exit {r.returncode}: {r.stderr[-2000:]}")
+    synthesize_quiet(mpi, a.exe, syn, os.path.join(a.work, "data"), os.path.join(a.work, "truth.json"), env)
     n_synth = preps(cache)  # the lab's own tables (true material)
 
     rep, c = loop(a, env, mpi, "with", [])

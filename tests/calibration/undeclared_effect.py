@@ -69,12 +69,25 @@ def mpi_prefix(mpiexec, np):
     return [mpiexec, "-n", str(np), "--oversubscribe"] if np > 1 else []
 
 
-def main():
-    ap = argparse.ArgumentParser()
+def launcher_args(ap):
+    """The options every calibration test script takes: --exe, --mpiexec, --np, --config."""
     ap.add_argument("--exe", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--np", type=int, default=2)
     ap.add_argument("--config", required=True)
+
+
+def synthesize_quiet(mpi, exe, cfg, data, truth, env):
+    """dem_calibrate --synthesize, output captured; exits FAIL with its stderr on a non-zero exit."""
+    r = subprocess.run(mpi + [exe, "--synthesize", "--config", cfg, "--out", data, "--truth", truth, "--quiet"],
+                       env=env, text=True, capture_output=True)
+    if r.returncode != 0:
+        sys.exit(f"FAIL: --synthesize: exit {r.returncode}: {r.stderr[-2000:]}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    launcher_args(ap)
     ap.add_argument("--effect", required=True)
     ap.add_argument("--param", default="", help="the effect's parameter name, e.g. platen.mu (with --value)")
     ap.add_argument("--value", type=float, default=None)
