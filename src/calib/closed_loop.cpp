@@ -1496,8 +1496,23 @@ int Loop::identify() {
     verdict = "no number of loop samples halves J: the part of the floor that does not average out (" +
               fixed(std::sqrt(floor.B), 4) + ": the lab specimens' own scatter, the noise) is too large against what the "
               "base cannot absorb; more lab specimens (synthesize.specimens), larger samples or a stronger effect";
+  // the lab's own draw: its mean of n_lab specimens should sit about A / n_lab off the material's mean
+  const int n_lab = static_cast<int>(truth_.seeds.size());
+  const double noise2 = J_meas * J_meas;  // the truth on the lab's own specimens: the measurement noise
+  const double draw = floor.lab_draw(n_lab, noise2);
+  const double F_avg = floor.J_average_draw(K, n_lab, noise2), F_avg2 = floor.J_average_draw(K, 2 * n_lab, noise2);
+  std::string draw_note;
+  if (draw > kLabDrawFlag)
+    draw_note = "the lab's mean curves sit off the material's mean by B - noise^2 = " + num(floor.B - noise2) + ", " +
+                fixed(draw, 1) + " x what a draw of " + std::to_string(n_lab) + " specimen(s) gives on average (A/" +
+                std::to_string(n_lab) + " = " + num(floor.A / n_lab) + "): an unlucky draw of the lab's specimens "
+                "(on them the truth reproduces the lab to the noise). With an average draw the floor would be " + fixed(F_avg, 4) + " (best ratio " +
+                fixed(best_ratio(U, F_avg), 2) + "); with " + std::to_string(2 * n_lab) +
+                " specimens (synthesize.specimens) an average draw gives " + fixed(F_avg2, 4) + " (" +
+                fixed(best_ratio(U, F_avg2), 2) + ")";
   log("after a base refit: J " + fixed(U, 4) + "; floor on " + std::to_string(K) + " loop sample(s) " + fixed(F, 4) +
       " -> best final / base ~" + fixed(ratio, 2) + ": " + verdict);
+  if (!draw_note.empty()) log("note: " + draw_note);
 
   if (world_.is_master()) {
     Json rep = Json::object();
@@ -1531,6 +1546,13 @@ int Loop::identify() {
     Json byk = Json::object();
     for (int k : {1, 2, 4, 8, 16}) byk[std::to_string(k)] = floor.J(k);
     fj["J_of_K"] = byk;
+    fj["lab_specimens"] = n_lab;
+    fj["lab_draw"] = draw;  // (B - J_truth^2) / (A / lab_specimens): ~1 for an average draw of the lab's specimens
+    fj["lab_draw_flag"] = kLabDrawFlag;
+    fj["J_average_draw"] = F_avg;  // the floor on K loop samples had the lab drawn an average set
+    fj["J_average_draw_twice_the_specimens"] = F_avg2;
+    fj["best_ratio_average_draw"] = best_ratio(U, F_avg);
+    if (!draw_note.empty()) fj["note"] = draw_note;
     rep["floor"] = fj;
     rep["loop_samples"] = K;
     rep["J_floor"] = F;
@@ -1566,12 +1588,18 @@ int Loop::identify() {
        << "Floor from " << fseeds.size() << " loop seeds: J(K) = sqrt(B + A/K), A = " << num(floor.A) << " (averages out), B = "
        << num(floor.B) << " (does not); J(1) " << fixed(floor.J(1), 4) << ", J(2) " << fixed(floor.J(2), 4) << ", J(4) "
        << fixed(floor.J(4), 4) << ", J(8) " << fixed(floor.J(8), 4) << ".\n\n"
+       << "The lab's draw: (B - noise^2) / (A / " << n_lab << " specimens) = " << fixed(draw, 2)
+       << " (about 1 for an average draw; flagged above " << fixed(kLabDrawFlag, 1) << "). With an average draw of "
+       << n_lab << " specimens the floor on " << K << " sample(s) would be " << fixed(F_avg, 4) << ", of " << 2 * n_lab
+       << " specimens " << fixed(F_avg2, 4) << "." << (draw_note.empty() ? std::string() : " Note: " + draw_note + ".")
+       << "\n\n"
        << "Base refit on the lab's specimens: " << refit.json().dump() << ". The density mapping is the true material's "
        << "throughout (the loop remaps with its own tables), so these figures isolate the effect's mechanics.\n";
     std::ofstream(o_.out + "/identify.json") << rep.dump(1);
     std::ofstream(o_.out + "/identify.md") << md.str();
     std::printf("identify: signal %.4f, after a base refit %.4f, floor %.4f on %d sample(s) -> best ratio %.2f: %s\n",
                 J_signal, U, F, K, ratio, verdict.c_str());
+    if (!draw_note.empty()) std::printf("identify: note: %s\n", draw_note.c_str());
     std::fflush(stdout);
   }
   world_.barrier();

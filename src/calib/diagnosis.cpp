@@ -103,6 +103,14 @@ int select_winner(const std::vector<ConfirmedCandidate>& c, double J_null, doubl
 
 double SeedFloor::J(int K) const { return std::sqrt(std::max(0.0, B + A / std::max(K, 1))); }
 
+double SeedFloor::lab_draw(int n_lab, double noise2) const {
+  return A > 0 ? std::max(0.0, B - noise2) / (A / std::max(n_lab, 1)) : 0.0;
+}
+
+double SeedFloor::J_average_draw(int K, int n_lab, double noise2) const {
+  return std::sqrt(std::max(0.0, noise2 + A / std::max(n_lab, 1) + A / std::max(K, 1)));
+}
+
 SeedFloor seed_floor(const std::vector<std::vector<double>>& per_seed) {
   const std::size_t S = per_seed.size();
   if (S < 2) throw InputError("seed floor needs residuals of at least two seeds");

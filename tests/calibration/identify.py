@@ -7,7 +7,9 @@ specimens, and checks that
     truth with its effect off (the signal, > 3 x), and a base refit lies between the two (it starts
     at the effect-off truth, so it cannot end above it);
   - the floor decomposition and the verdict follow from the reported figures: J_floor =
-    sqrt(B + A/K), best_ratio = F / sqrt(U^2 + F^2), samples_needed_to_halve the smallest such K;
+    sqrt(B + A/K), best_ratio = F / sqrt(U^2 + F^2), samples_needed_to_halve the smallest such K,
+    lab_draw = max(0, B - J_truth^2) / (A / n_lab) with its note exactly when it exceeds the flag,
+    J_average_draw = sqrt(J_truth^2 + A/n_lab + A/K);
   - a truth file without the effect gives an effect-off signal equal to the truth's (the same runs);
   - a missing truth file, and lab seeds that are also loop seeds, exit 2 with nothing written.
 Fails on any of these.
@@ -100,6 +102,20 @@ def main():
         fail(f"samples_needed_to_halve {rep['samples_needed_to_halve']}, the formula gives {need}")
     if rep["halving_within_reach"] != (ratio <= 0.5):
         fail("halving_within_reach disagrees with best_ratio")
+    # the lab's draw: B against what the mean of its specimens scatters by on average, A / n_lab
+    n_lab = len(rep["lab_seeds"])
+    if fl["lab_specimens"] != n_lab:
+        fail(f"floor.lab_specimens {fl['lab_specimens']}, the truth file has {n_lab} lab seeds")
+    noise2 = Jt * Jt  # the truth on the lab's own specimens: the measurement noise, part of B
+    if not math.isclose(fl["lab_draw"], max(0.0, fl["B"] - noise2) / (fl["A"] / n_lab), rel_tol=1e-9, abs_tol=1e-12):
+        fail(f"lab_draw {fl['lab_draw']} is not max(0, B - J_truth^2) / (A / {n_lab})")
+    if not math.isclose(fl["J_average_draw"], math.sqrt(noise2 + fl["A"] / n_lab + fl["A"] / K), rel_tol=1e-9):
+        fail(f"J_average_draw {fl['J_average_draw']} is not sqrt(J_truth^2 + A/n_lab + A/K)")
+    if ("note" in fl) != (fl["lab_draw"] > fl["lab_draw_flag"]):
+        fail(f"lab-draw note {'present' if 'note' in fl else 'absent'} at lab_draw {fl['lab_draw']:.2f} "
+             f"(flag {fl['lab_draw_flag']})")
+    print(f"lab draw {fl['lab_draw']:.2f} (B {fl['B']:.3g}, A/{n_lab} {fl['A'] / n_lab:.3g}), floor with an average draw "
+          f"{fl['J_average_draw']:.4f}")
 
     # no effect in the truth: the 'effect off' model is the truth itself, the same runs
     t0 = dict(t)
@@ -109,6 +125,9 @@ def main():
     rep0 = identify(a, env, mpi, cfg, truth0, "no_effect")
     if rep0["J_effect_off_lab_seeds"] != rep0["J_truth_lab_seeds"]:
         fail(f"without an effect, effect off ({rep0['J_effect_off_lab_seeds']}) != truth ({rep0['J_truth_lab_seeds']})")
+    # that truth misses the lab on the lab's own specimens: its offset is the model's, never "an unlucky draw"
+    if "note" in rep0["floor"]:
+        fail(f"a truth without the data's effect got the lab-draw note: {rep0['floor']['note']}")
 
     # bad input: nothing written
     err = identify(a, env, mpi, cfg, os.path.join(a.work, "absent.json"), "absent", expect_rc=2)

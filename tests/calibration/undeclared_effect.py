@@ -184,6 +184,9 @@ def main():
         print(f"identify: signal {idj['J_effect_off_lab_seeds']:.4f}, after a base refit {idj['J_base_refit_lab_seeds']:.4f}, "
               f"floor {idj['J_floor']:.4f} -> predicted base J {idj['predicted_base_J']:.4f}, best ratio {idj['best_ratio']:.2f} "
               f"(the loop: base {jb:.4f}, ratio {jf / jb if jf is not None and jb else float('nan'):.2f})")
+        fl = idj["floor"]
+        print(f"identify: lab draw {fl['lab_draw']:.2f} x the average of {fl['lab_specimens']} specimens; floor with an "
+              f"average draw {fl['J_average_draw']:.4f}" + (f"\n  note: {fl['note']}" if "note" in fl else ""))
     print(f"runtime: {rep['runtime']}")
     ok = True
     if dg["winner"] != a.effect:

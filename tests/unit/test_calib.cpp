@@ -590,6 +590,45 @@ TEST(CalibDiagnosis, SeedFloorSplitsTheScatterThatAveragesOutFromTheRest) {
   EXPECT_THROW(seed_floor({mu, std::vector<double>(n - 1)}), InputError);
 }
 
+TEST(CalibDiagnosis, LabDrawIsAboutOneWhenTheLabSpecimensScatterAsTheLoopSamples) {
+  // the lab's curve is the mean of n_lab specimens, the loop's S samples scatter the same way: the
+  // residual of loop sample s is x_s - mean(lab), so B estimates |mean(lab) - material mean|^2 ~ A/n_lab
+  const int n = 60, S = 6, n_lab = 8, R = 400;
+  std::mt19937 g(5);
+  std::normal_distribution<double> nd(0, 1);
+  const double sigma = 0.01;
+  double sum = 0;
+  int above = 0;
+  for (int r = 0; r < R; ++r) {
+    std::vector<double> lab(n, 0.0);
+    for (int j = 0; j < n_lab; ++j)
+      for (auto& x : lab) x += sigma * nd(g) / n_lab;
+    std::vector<std::vector<double>> per_seed(S, std::vector<double>(n));
+    for (auto& v : per_seed)
+      for (int i = 0; i < n; ++i) v[i] = sigma * nd(g) - lab[i];
+    const double d = seed_floor(per_seed).lab_draw(n_lab, 0.0);
+    sum += d;
+    above += d > kLabDrawFlag ? 1 : 0;
+  }
+  EXPECT_NEAR(sum / R, 1.0, 0.15);
+  EXPECT_LT(above, R / 50);  // 60 independent points: an average draw is almost never flagged
+  // an offset lab: every element 3 sigma/sqrt(n_lab) off -> B ~ 9 A / n_lab, lab_draw ~ 9
+  std::vector<std::vector<double>> off(S, std::vector<double>(n));
+  for (auto& v : off)
+    for (auto& x : v) x = sigma * nd(g) + 3.0 * sigma / std::sqrt(double(n_lab));
+  EXPECT_GT(seed_floor(off).lab_draw(n_lab, 0.0), kLabDrawFlag);
+  SeedFloor f;
+  f.A = 0.04;
+  f.B = 0.005;
+  EXPECT_NEAR(f.lab_draw(8, 0.0), 1.0, 1e-12);
+  EXPECT_NEAR(f.lab_draw(8, 0.001), 0.8, 1e-12);  // the measurement noise is part of B, not of the draw
+  EXPECT_EQ(f.lab_draw(8, 0.01), 0.0);            // a truth that misses the lab on its own specimens
+  EXPECT_NEAR(f.J_average_draw(4, 8, 0.0), std::sqrt(0.005 + 0.01), 1e-12);
+  EXPECT_NEAR(f.J_average_draw(4, 16, 0.001), std::sqrt(0.001 + 0.0025 + 0.01), 1e-12);
+  f.A = 0;
+  EXPECT_EQ(f.lab_draw(8, 0.0), 0.0);
+}
+
 TEST(CalibDiagnosis, BestRatioAndTheSeedsItNeeds) {
   EXPECT_NEAR(best_ratio(0.0, 0.1), 1.0, 1e-12);           // nothing to explain
   EXPECT_NEAR(best_ratio(0.3, 0.4), 0.8, 1e-12);           // base 0.5, perfect model 0.4

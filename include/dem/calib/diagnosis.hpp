@@ -85,8 +85,22 @@ struct SeedFloor {
   double A = 0, B = 0;
   int n_seeds = 0;
   double J(int K) const;
+  /// The lab's curves are the mean of n_lab specimens of the same material plus measurement noise.
+  /// When the specimens scatter as the loop's samples do, that mean sits off the material's own by
+  /// A / n_lab on average, so B should be about A / n_lab + noise2, with noise2 = J^2 of the truth on
+  /// the lab's own specimens (the measurement noise, which no loop sample averages out).
+  /// lab_draw = max(0, B - noise2) / (A / n_lab): ~1 for an average draw of specimens, >> 1 for a draw
+  /// whose mean is off. 0 when A = 0. A truth that does not reproduce the lab on its own specimens has
+  /// noise2 >= B (the difference is in noise2, not in the draw) and scores 0.
+  double lab_draw(int n_lab, double noise2) const;
+  /// J(K) with an average draw of n_lab lab specimens in place of the measured B:
+  /// sqrt(noise2 + A / n_lab + A / K).
+  double J_average_draw(int K, int n_lab, double noise2) const;
 };
 SeedFloor seed_floor(const std::vector<std::vector<double>>& per_seed);
+/// --identify flags a lab draw above this: B more than 4 x A / n_lab. Random splits of 16 seeds into 8 "lab"
+/// specimens and 6 loop samples gave lab_draw above 3.3-3.8 one time in ten (docs/calibration.md, seventh run).
+constexpr double kLabDrawFlag = 4.0;
 
 /// The lowest final / base ratio a loop can reach when the base model leaves the unabsorbable part U
 /// of the effect (its J after a base refit with common random numbers) on top of the floor F:
