@@ -1506,8 +1506,8 @@ int Loop::identify() {
     draw_note = "the lab's mean curves sit off the material's mean by B - noise^2 = " + num(floor.B - noise2) + ", " +
                 fixed(draw, 1) + " x what a draw of " + std::to_string(n_lab) + " specimen(s) gives on average (A/" +
                 std::to_string(n_lab) + " = " + num(floor.A / n_lab) + "): an unlucky draw of the lab's specimens "
-                "(on them the truth reproduces the lab to the noise). With an average draw the floor would be " + fixed(F_avg, 4) + " (best ratio " +
-                fixed(best_ratio(U, F_avg), 2) + "); with " + std::to_string(2 * n_lab) +
+                "(on them the truth reproduces the lab to the noise). With an average draw the floor would be " +
+                fixed(F_avg, 4) + " (best ratio " + fixed(best_ratio(U, F_avg), 2) + "); with " + std::to_string(2 * n_lab) +
                 " specimens (synthesize.specimens) an average draw gives " + fixed(F_avg2, 4) + " (" +
                 fixed(best_ratio(U, F_avg2), 2) + ")";
   log("after a base refit: J " + fixed(U, 4) + "; floor on " + std::to_string(K) + " loop sample(s) " + fixed(F, 4) +
