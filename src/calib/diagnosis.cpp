@@ -108,7 +108,9 @@ double SeedFloor::lab_draw(int n_lab, double noise2) const {
 }
 
 double SeedFloor::J_average_draw(int K, int n_lab, double noise2) const {
-  return std::sqrt(std::max(0.0, noise2 + A / std::max(n_lab, 1) + A / std::max(K, 1)));
+  SeedFloor avg = *this;
+  avg.B = noise2 + A / std::max(n_lab, 1);  // the B an average draw of n_lab specimens would leave
+  return avg.J(K);
 }
 
 SeedFloor seed_floor(const std::vector<std::vector<double>>& per_seed) {
