@@ -81,6 +81,15 @@ void trampoline_start(const std::vector<double>& x0, const std::vector<double>& 
 }
 }  // namespace
 
+std::vector<double> initial_steps(const std::vector<double>& u, double rho_begin) {
+  std::vector<double> dx(u.size(), rho_begin);
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const double d = std::min(u[i], 1.0 - u[i]);  // distance to the nearer bound
+    if (d > 0.0 && d < rho_begin) dx[i] = std::max(d, kMinInitialStepShare * rho_begin);
+  }
+  return dx;
+}
+
 OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)>& f, const ParamSpace& space,
                           const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end,
                           bool restart) {
@@ -114,8 +123,18 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
     o.set_lower_bounds(std::vector<double>(n, 0.0));
     o.set_upper_bounds(std::vector<double>(n, 1.0));
     o.set_min_objective(trampoline, &c);
-    o.set_initial_step(rb);
-    o.set_xtol_abs(rho_end);
+    // One initial step per coordinate, no longer than the start's distance to its nearer bound:
+    // NLopt's BOBYQA moves a start closer than its initial step to a bound onto that bound + the
+    // step before it builds its first model. A confirming refit starts from a Gauss-Newton point
+    // whose effect parameter is often small (stiffening s = 0.19 in [0, 10]); with one step for all
+    // (1.0 in s) the refit was built around s = 1, never probed near 0.19 and ended at its start
+    // (docs/calibration.md, eighth run). NLopt rescales the coordinates so that the steps are equal;
+    // the tolerance is scaled with them so that rho_end / rho_begin is unchanged.
+    const std::vector<double> dx = initial_steps(u, rb);
+    std::vector<double> xtol(n);
+    for (std::size_t i = 0; i < n; ++i) xtol[i] = rho_end * dx[i] / rb;
+    o.set_initial_step(dx);
+    o.set_xtol_abs(xtol);
     o.set_maxeval(maxeval + 1);  // our own counter stops it first (forced_stop) so the last point counts
     double fval = 0;
     bool converged = false;

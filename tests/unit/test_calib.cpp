@@ -697,6 +697,33 @@ TEST(CalibOptimiser, TheStartIsEvaluatedAtExactlyTheGivenPoint) {
   EXPECT_EQ(r.x[0], x0);
 }
 
+TEST(CalibOptimiser, AStartNearABoundIsSearchedAroundItselfNotMovedOntoBoundPlusTheStep) {
+  // The eighth run's confirming refit: stiffening s = 0.19 in [0, 10] (u 0.019) with a trust radius
+  // of 0.1 (1.0 in s). NLopt's BOBYQA moved the start to s = 1 and built its model there; the
+  // refit never probed near 0.19. With the step shortened to the distance to the bound, the first
+  // model's points stay within that distance of the start in that coordinate.
+  ParamSpace sp;
+  sp.p = {FreeParam{"s", 0, 10, false}, FreeParam{"m", 0, 1, false}};
+  auto f = [](const std::vector<double>& x) { return (x[0] - 0.3) * (x[0] - 0.3) + (x[1] - 0.45) * (x[1] - 0.45); };
+  const std::vector<double> x0{0.19, 0.5};
+  const OptResult r = minimize_bobyqa(f, sp, x0, 40, 0.1, 1e-3);
+  const std::size_t n = sp.size();
+  ASSERT_GE(r.trace_x.size(), 2 * n + 1);
+  for (std::size_t i = 1; i <= 2 * n; ++i) {  // the first model's points (the start itself is trace 0)
+    EXPECT_LE(std::fabs(r.trace_x[i][0] - x0[0]), 0.19 + 1e-9) << "point " << i << " s = " << r.trace_x[i][0];
+    EXPECT_LE(std::fabs(r.trace_x[i][1] - x0[1]), 0.1 + 1e-9) << "point " << i << " m = " << r.trace_x[i][1];
+  }
+  EXPECT_NEAR(r.x[0], 0.3, 0.02);
+  EXPECT_NEAR(r.x[1], 0.45, 0.01);
+  // the steps themselves: shortened near a bound, floored, full length on a bound and far from one
+  const std::vector<double> dx = initial_steps({0.019, 0.5, 0.0, 0.001, 0.97}, 0.1);
+  EXPECT_DOUBLE_EQ(dx[0], 0.019);
+  EXPECT_DOUBLE_EQ(dx[1], 0.1);
+  EXPECT_DOUBLE_EQ(dx[2], 0.1);
+  EXPECT_DOUBLE_EQ(dx[3], kMinInitialStepShare * 0.1);
+  EXPECT_NEAR(dx[4], 0.03, 1e-12);
+}
+
 TEST(CalibOptimiser, ARestartSpendsTheRestOfTheBudgetFromTheBestPoint) {
   // A quadratic bowl under a ripple (the DEM objective's chaotic scatter makes such false minima):
   // one BOBYQA run converges in a dip long before its budget; with restart it starts again from its best point,

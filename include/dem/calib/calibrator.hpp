@@ -28,8 +28,18 @@ struct OptResult {
   std::vector<double> trace_J;
 };
 
+/// Floor of an initial step shortened by a near bound, as a share of rho_begin (initial_steps).
+inline constexpr double kMinInitialStepShare = 0.125;
+
+/// BOBYQA's initial step per normalised coordinate at the start u: rho_begin, shortened to the
+/// distance to the nearer bound where that is shorter (never below kMinInitialStepShare x rho_begin).
+/// A coordinate exactly on a bound keeps rho_begin (BOBYQA searches it one-sided without moving it).
+/// With a step longer than that distance, NLopt's BOBYQA would move the start to bound + step.
+std::vector<double> initial_steps(const std::vector<double>& u, double rho_begin);
+
 /// Minimise f over the box of `space`, starting at x0, with at most maxeval evaluations; rho_begin
-/// and rho_end are BOBYQA's first and last trust radii in normalised coordinates.
+/// and rho_end are BOBYQA's first and last trust radii in normalised coordinates, per coordinate
+/// shortened near a bound (initial_steps) so that the search is built around x0 itself.
 /// With `restart`, a BOBYQA that converges (its trust radius down to rho_end) while at least 2n+1
 /// evaluations of the budget remain starts again from the best point so far with a fresh trust
 /// radius rho_begin, until the budget is used or a run ends without improving the best point.
