@@ -29,6 +29,8 @@ std::vector<double> ParamSpace::to_x(const std::vector<double>& u) const {
 }
 
 namespace {
+/// Normalised distance below which two points are the same point (rescaling round-off, ~1e-16).
+constexpr double kSamePointU = 1e-12;
 struct Ctx {
   const std::function<double(const std::vector<double>&)>* f;
   const ParamSpace* s;
@@ -40,10 +42,15 @@ struct Ctx {
 };
 double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   Ctx& c = *static_cast<Ctx*>(d);
-  // NLopt asks for the start first, which was already evaluated (trampoline_start): an exact
-  // repeat is answered from memory and does not spend the evaluation budget
-  for (const auto& [us, Js] : c.seen)
-    if (us == u) return std::isfinite(Js) ? Js : 1e30;
+  // NLopt asks for the start first, which was already evaluated (trampoline_start): a repeat is
+  // answered from memory and does not spend the evaluation budget. "Repeat" within kSamePointU:
+  // with per-coordinate initial steps NLopt rescales the coordinates, and the round trip brings
+  // the start back up to an ulp away (a new DEM run with its own chaotic scatter).
+  for (const auto& [us, Js] : c.seen) {
+    bool same = true;
+    for (std::size_t i = 0; i < u.size() && same; ++i) same = std::fabs(u[i] - us[i]) <= kSamePointU;
+    if (same) return std::isfinite(Js) ? Js : 1e30;
+  }
   const std::vector<double> x = c.s->to_x(u);
   double J = 0;
   try {

@@ -713,6 +713,11 @@ TEST(CalibOptimiser, AStartNearABoundIsSearchedAroundItselfNotMovedOntoBoundPlus
     EXPECT_LE(std::fabs(r.trace_x[i][0] - x0[0]), 0.19 + 1e-9) << "point " << i << " s = " << r.trace_x[i][0];
     EXPECT_LE(std::fabs(r.trace_x[i][1] - x0[1]), 0.1 + 1e-9) << "point " << i << " m = " << r.trace_x[i][1];
   }
+  // NLopt's rescaling round trip must not bring the start back an ulp away (a new DEM run with its
+  // own chaotic scatter, and one evaluation of the budget spent on it)
+  for (std::size_t i = 1; i < r.trace_x.size(); ++i)
+    EXPECT_FALSE(std::fabs(r.trace_x[i][0] - x0[0]) < 1e-9 && std::fabs(r.trace_x[i][1] - x0[1]) < 1e-9)
+        << "point " << i << " is the start again: " << r.trace_x[i][0] - x0[0] << ", " << r.trace_x[i][1] - x0[1];
   EXPECT_NEAR(r.x[0], 0.3, 0.02);
   EXPECT_NEAR(r.x[1], 0.45, 0.01);
   // the steps themselves: shortened near a bound, floored, full length on a bound and far from one
