@@ -46,11 +46,9 @@ double trampoline(const std::vector<double>& u, std::vector<double>&, void* d) {
   // answered from memory and does not spend the evaluation budget. "Repeat" within kSamePointU:
   // with per-coordinate initial steps NLopt rescales the coordinates, and the round trip brings
   // the start back up to an ulp away (a new DEM run with its own chaotic scatter).
-  for (const auto& [us, Js] : c.seen) {
-    bool same = true;
-    for (std::size_t i = 0; i < u.size() && same; ++i) same = std::fabs(u[i] - us[i]) <= kSamePointU;
-    if (same) return std::isfinite(Js) ? Js : 1e30;
-  }
+  const auto near = [](double a, double b) { return std::fabs(a - b) <= kSamePointU; };
+  for (const auto& [us, Js] : c.seen)
+    if (std::equal(u.begin(), u.end(), us.begin(), near)) return std::isfinite(Js) ? Js : 1e30;
   const std::vector<double> x = c.s->to_x(u);
   double J = 0;
   try {
@@ -112,9 +110,9 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
     return r;
   }
   std::vector<double> u = space.to_u(x0);
-  // The start itself is evaluated first and competes for the best point: NLopt's BOBYQA moves a start
-  // that lies closer than rho_begin to a bound before its first evaluation, and a recalibration must
-  // never end worse than the point it started from.
+  // The start itself is evaluated first and competes for the best point: NLopt's BOBYQA can still
+  // move a start very close to a bound (initial_steps' floor) before its first evaluation, and a
+  // recalibration must never end worse than the point it started from.
   Ctx c{&f, &space, &r, maxeval, nullptr, {}, {}};
   {
     trampoline_start(x0, u, c);
@@ -130,13 +128,10 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
     o.set_lower_bounds(std::vector<double>(n, 0.0));
     o.set_upper_bounds(std::vector<double>(n, 1.0));
     o.set_min_objective(trampoline, &c);
-    // One initial step per coordinate, no longer than the start's distance to its nearer bound:
-    // NLopt's BOBYQA moves a start closer than its initial step to a bound onto that bound + the
-    // step before it builds its first model. A confirming refit starts from a Gauss-Newton point
-    // whose effect parameter is often small (stiffening s = 0.19 in [0, 10]); with one step for all
-    // (1.0 in s) the refit was built around s = 1, never probed near 0.19 and ended at its start
-    // (docs/calibration.md, eighth run). NLopt rescales the coordinates so that the steps are equal;
-    // the tolerance is scaled with them so that rho_end / rho_begin is unchanged.
+    // Steps shortened near a bound (initial_steps: with one step for all, a confirming refit from
+    // stiffening s = 0.19 in [0, 10] was built around s = 1; docs/calibration.md, eighth run).
+    // NLopt rescales the coordinates so that the steps are equal; the tolerance is scaled with
+    // them so that rho_end / rho_begin is unchanged.
     const std::vector<double> dx = initial_steps(u, rb);
     std::vector<double> xtol(n);
     for (std::size_t i = 0; i < n; ++i) xtol[i] = rho_end * dx[i] / rb;
