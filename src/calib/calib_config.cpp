@@ -174,9 +174,18 @@ const std::vector<Key>& keys() {
       {"diagnosis.confirm_null", "true", "refit the base parameters alone with the same confirmation budget and score "
                                          "every candidate against that refit (no credit for extra evaluations alone)",
        [](CalibConfig& c, const toml::value& v) { c.confirm_null = as_bool(v, "diagnosis.confirm_null"); }},
-      {"diagnosis.recalibrate_maxeval", "16", "further BOBYQA evaluations continuing the winner's confirming recalibration "
+      {"diagnosis.recalibrate_maxeval", "16", "further evaluations continuing the winner's confirming recalibration "
                                               "(0: the confirmed point is the final model)",
        [](CalibConfig& c, const toml::value& v) { c.recalibrate_maxeval = static_cast<int>(as_int(v, "diagnosis.recalibrate_maxeval")); range(c.recalibrate_maxeval, 0, 100000, "diagnosis.recalibrate_maxeval"); }},
+      {"diagnosis.recalibrate_method", "\"gauss-newton\"",
+       "the winner's recalibration: gauss-newton (derivative-free Gauss-Newton on the residual vector: differences of "
+       "diagnosis.fd_rel_step, a line at 0.5/1/2 x the step, trust box calibration.rho_begin; follows a valley between "
+       "parameters) or bobyqa (BOBYQA from the confirmed point, radius rho_begin / 4)",
+       [](CalibConfig& c, const toml::value& v) {
+         c.recalibrate_method = as_str(v, "diagnosis.recalibrate_method");
+         if (c.recalibrate_method != "gauss-newton" && c.recalibrate_method != "bobyqa")
+           throw InputError("calibration config: 'diagnosis.recalibrate_method' must be gauss-newton or bobyqa");
+       }},
       {"diagnosis.criterion", "\"aic\"", "penalty for added parameters: aic (2 per parameter) or bic (ln n_eff per parameter)",
        [](CalibConfig& c, const toml::value& v) {
          c.criterion = as_str(v, "diagnosis.criterion");

@@ -166,4 +166,164 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
   return r;
 }
 
+std::vector<double> gauss_newton_step(const std::vector<double>& r, const std::vector<std::vector<double>>& cols,
+                                      const std::vector<double>& u, double radius) {
+  const std::size_t n = cols.size();
+  std::vector<double> d(n, 0.0);
+  if (n == 0) return d;
+  // normal equations of the linearised residual: A = C^T C (+ ridge), g = C^T r
+  std::vector<double> A(n * n, 0.0), g(n, 0.0);
+  double mean_sq = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (cols[i].size() != r.size()) throw Error("gauss_newton_step: a column and the residual differ in length");
+    for (std::size_t k = 0; k < r.size(); ++k) g[i] += cols[i][k] * r[k];
+    for (std::size_t j = 0; j < n; ++j)
+      for (std::size_t k = 0; k < r.size(); ++k) A[i * n + j] += cols[i][k] * cols[j][k];
+    mean_sq += A[i * n + i] / static_cast<double>(n);
+  }
+  const double ridge = 1e-10 * mean_sq;
+  for (std::size_t i = 0; i < n; ++i) A[i * n + i] += ridge;
+  if (!(mean_sq > 0)) return d;  // the residual sees no parameter: no step
+  // q(d) = |r|^2 + 2 g.d + d^T A d, its gradient 2 (g + A d)
+  struct Q {
+    const std::vector<double>* A;
+    const std::vector<double>* g;
+    std::size_t n;
+  } q{&A, &g, n};
+  auto qf = [](const std::vector<double>& x, std::vector<double>& grad, void* data) {
+    const Q& q = *static_cast<Q*>(data);
+    double v = 0;
+    for (std::size_t i = 0; i < q.n; ++i) {
+      double Ad = 0;
+      for (std::size_t j = 0; j < q.n; ++j) Ad += (*q.A)[i * q.n + j] * x[j];
+      v += x[i] * (2.0 * (*q.g)[i] + Ad);
+      if (!grad.empty()) grad[i] = 2.0 * ((*q.g)[i] + Ad);
+    }
+    return v;
+  };
+  std::vector<double> lo(n), hi(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    lo[i] = std::max(-u[i], -radius);
+    hi[i] = std::min(1.0 - u[i], radius);
+    if (lo[i] > hi[i]) lo[i] = hi[i] = 0.0;
+  }
+  nlopt::opt o(nlopt::LD_SLSQP, static_cast<unsigned>(n));
+  o.set_lower_bounds(lo);
+  o.set_upper_bounds(hi);
+  o.set_min_objective(qf, &q);
+  o.set_xtol_abs(1e-12);
+  o.set_ftol_abs(0.0);
+  o.set_maxeval(1000);
+  double v = 0;
+  try {
+    o.optimize(d, v);
+  } catch (const nlopt::roundoff_limited&) {
+    // d holds the best point SLSQP reached: at the resolution of the problem
+  }
+  for (std::size_t i = 0; i < n; ++i) d[i] = std::clamp(d[i], lo[i], hi[i]);
+  return d;
+}
+
+OptResult minimize_gauss_newton(const ResidualBatch& f, const ParamSpace& space, const std::vector<double>& x0,
+                                int maxeval, double radius, double h, double radius_min) {
+  OptResult r;
+  const std::size_t n = space.size();
+  auto norm = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double a : v) s += a * a;
+    return std::sqrt(s);
+  };
+  auto record = [&](const std::vector<double>& x, double J) {
+    r.trace_x.push_back(x);
+    r.trace_J.push_back(J);
+    ++r.evals;
+  };
+  // the start itself, exactly (a point one ulp away is another DEM run: trampoline_start)
+  std::vector<double> rc = f({x0}).at(0);
+  double Jc = norm(rc);
+  record(x0, Jc);
+  r.x = x0;
+  r.J = Jc;
+  if (n == 0) {
+    r.status = "no free parameters";
+    return r;
+  }
+  std::vector<double> uc = space.to_u(x0);
+  constexpr std::size_t kLine = sizeof(kGaussNewtonLine) / sizeof(kGaussNewtonLine[0]);
+  double box = radius;
+  int iterations = 0;
+  r.status = "evaluation budget used (" + std::to_string(maxeval) + ")";
+  while (r.evals + static_cast<int>(n + kLine) <= maxeval) {
+    if (box < radius_min) {
+      r.status = "converged (trust box below " + std::to_string(radius_min) + ")";
+      break;
+    }
+    ++iterations;
+    // forward differences (backward at the upper bound), one batch
+    std::vector<std::vector<double>> us, xs;
+    std::vector<double> hs;
+    for (std::size_t j = 0; j < n; ++j) {
+      std::vector<double> u = uc;
+      const double hj = (u[j] + h <= 1.0) ? h : -h;
+      u[j] += hj;
+      hs.push_back(hj);
+      us.push_back(u);
+      xs.push_back(space.to_x(u));
+    }
+    const std::vector<std::vector<double>> rf = f(xs);
+    std::vector<std::vector<double>> cols(n);
+    for (std::size_t j = 0; j < n; ++j) {
+      record(xs[j], norm(rf.at(j)));
+      cols[j].resize(rc.size());
+      for (std::size_t k = 0; k < rc.size(); ++k) cols[j][k] = (rf.at(j).at(k) - rc[k]) / hs[j];
+    }
+    const std::vector<double> d = gauss_newton_step(rc, cols, uc, box);
+    double dmax = 0;
+    for (double a : d) dmax = std::max(dmax, std::fabs(a));
+    if (dmax < 1e-9) {
+      r.status = "converged (no Gauss-Newton step inside the bounds)";
+      break;
+    }
+    // the line, one batch
+    std::vector<std::vector<double>> ul, xl;
+    for (double a : kGaussNewtonLine) {
+      std::vector<double> u = uc;
+      for (std::size_t j = 0; j < n; ++j) u[j] = std::clamp(u[j] + a * d[j], 0.0, 1.0);
+      ul.push_back(u);
+      xl.push_back(space.to_x(u));
+    }
+    const std::vector<std::vector<double>> rl = f(xl);
+    for (std::size_t i = 0; i < kLine; ++i) record(xl[i], norm(rl[i]));
+    // the best of this iteration's points (differences, then line) against the current one
+    const std::size_t first = r.trace_J.size() - n - kLine;
+    std::size_t best = n + kLine;  // none
+    double Jbest = Jc;
+    for (std::size_t k = 0; k < n + kLine; ++k)
+      if (r.trace_J[first + k] < Jbest) {
+        Jbest = r.trace_J[first + k];
+        best = k;
+      }
+    if (best == n + kLine) {
+      box *= 0.25;  // nothing better: a shorter step next time, with a fresh Jacobian
+      continue;
+    }
+    if (best >= n) {
+      const std::size_t i = best - n;
+      uc = ul[i];
+      rc = rl[i];
+      if (i + 1 == kLine) box = std::min(2.0 * box, 0.5);
+      if (i == 0) box *= 0.5;
+    } else {
+      uc = us[best];
+      rc = rf[best];
+    }
+    Jc = Jbest;
+    r.J = Jc;
+    r.x = r.trace_x[first + best];
+  }
+  r.restarts = 0;
+  r.status += ", " + std::to_string(iterations) + " Gauss-Newton iteration(s)";
+  return r;
+}
+
 }  // namespace dem::calib

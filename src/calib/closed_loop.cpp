@@ -392,6 +392,11 @@ class Loop : public Core {
   /// Staged BOBYQA from `start`; each evaluation runs every stage test at `seeds` ({} = calibration.seeds).
   Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, double rho_begin,
                   Json& trace, const std::vector<long>& seeds = {});
+  /// The winner's recalibration by derivative-free Gauss-Newton on the stacked residual
+  /// (minimize_gauss_newton): trust box `radius`, differences of diagnosis.fd_rel_step, down to
+  /// calibration.rho_end. Its trace goes into `trace` in calibrate()'s format.
+  Model refit_gauss_newton(SimRunner& run, const Model& start, const Resolved& stage, int maxeval, double radius,
+                           Json& trace);
   /// Create the (empty) output folder: the same rule for the loop and --identify. Collective.
   void open_output() const;
   /// dem_calibrate --identify: what a synthesized dataset lets the loop identify (closed_loop.hpp).
@@ -594,6 +599,63 @@ void Loop::plan() {
   for (const auto& t : tests_) request(t, m0, c.seeds.front(), "");
 }
 
+namespace {
+bool is_effect_key(const std::string& key) { return key.rfind("effect:", 0) == 0; }
+std::size_t effect_index(const std::string& key) { return std::stoul(key.substr(key.rfind(':') + 1)); }
+/// The stage's free parameters of m (parameter units), clamped into their bounds.
+std::vector<double> stage_x(const Model& m, const ParamSpace& sp) {
+  std::vector<double> x0;
+  for (const auto& p : sp.p)
+    x0.push_back(std::clamp(is_effect_key(p.key) ? m.ev.at(effect_index(p.key)) : m.get(p.key), p.lo, p.hi));
+  return x0;
+}
+/// m with the stage's free parameters set to x.
+Model with_x(Model m, const ParamSpace& sp, const std::vector<double>& x) {
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (is_effect_key(sp.p[i].key))
+      m.ev.at(effect_index(sp.p[i].key)) = x[i];
+    else
+      m.set(sp.p[i].key, x[i]);
+  }
+  return m;
+}
+/// One stage's record in the report's traces (every evaluated point).
+Json stage_trace(const Resolved& st, const std::vector<TestInfo>& tests, const ParamSpace& sp, const std::vector<double>& x0,
+                 const OptResult& r, const std::string& method) {
+  Json s = Json::object();
+  s["stage"] = st.name;
+  s["method"] = method;
+  Json ids = Json::array();
+  for (int t : st.tests) ids.push_back(tests[t].lab->id);
+  s["tests"] = ids;
+  Json keys = Json::array();
+  for (const auto& p : sp.p) {
+    Json pj = Json::object();
+    pj["key"] = p.key;
+    pj["lo"] = p.lo;
+    pj["hi"] = p.hi;
+    pj["log"] = p.log;
+    keys.push_back(pj);
+  }
+  s["params"] = keys;
+  s["start"] = x0;
+  s["best"] = r.x;
+  s["J_best"] = r.J;
+  s["evals"] = r.evals;
+  s["restarts"] = r.restarts;
+  s["status"] = r.status;
+  Json tr = Json::array();
+  for (std::size_t i = 0; i < r.trace_J.size(); ++i) {
+    Json row = Json::object();
+    row["x"] = r.trace_x[i];
+    row["J"] = r.trace_J[i];
+    tr.push_back(row);
+  }
+  s["trace"] = tr;
+  return s;
+}
+}  // namespace
+
 Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval,
                       double rho_begin, Json& trace, const std::vector<long>& seeds) {
   const std::vector<long>& sd = seeds.empty() ? cc_.seeds : seeds;
@@ -601,24 +663,10 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
   for (const auto& st : stages) {
     ParamSpace sp;
     sp.p = st.params;
-    std::vector<double> x0;
-    for (const auto& p : sp.p) {
-      if (p.key.rfind("effect:", 0) == 0) {
-        x0.push_back(std::clamp(m.ev.at(std::stoul(p.key.substr(p.key.rfind(':') + 1))), p.lo, p.hi));
-      } else {
-        x0.push_back(std::clamp(m.get(p.key), p.lo, p.hi));
-      }
-    }
+    const std::vector<double> x0 = stage_x(m, sp);
     int it = 0;
     auto f = [&](const std::vector<double>& x) {
-      Model mm = m;
-      for (std::size_t i = 0; i < x.size(); ++i) {
-        if (sp.p[i].key.rfind("effect:", 0) == 0)
-          mm.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = x[i];
-        else
-          mm.set(sp.p[i].key, x[i]);
-      }
-      const Eval e = std::move(evaluate(run, tests_, {mm}, st.tests, sd, st.name + " it" + std::to_string(++it))[0]);
+      const Eval e = std::move(evaluate(run, tests_, {with_x(m, sp, x)}, st.tests, sd, st.name + " it" + std::to_string(++it))[0]);
       std::string xs;
       for (std::size_t i = 0; i < x.size(); ++i) xs += " " + sp.p[i].key + "=" + num(x[i]);
       log("stage " + st.name + " eval " + std::to_string(it) + ": J = " + fixed(e.J, 4) + " at" + xs);
@@ -627,46 +675,41 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     log("stage " + st.name + ": BOBYQA over " + std::to_string(sp.size()) + " parameter(s) on " +
         std::to_string(st.tests.size()) + " test(s), at most " + std::to_string(maxeval) + " evaluations");
     const OptResult r = minimize_bobyqa(f, sp, x0, maxeval, rho_begin, std::min(cc_.rho_end, 0.5 * rho_begin), cc_.restart);
-    for (std::size_t i = 0; i < r.x.size(); ++i) {
-      if (sp.p[i].key.rfind("effect:", 0) == 0)
-        m.ev.at(std::stoul(sp.p[i].key.substr(sp.p[i].key.rfind(':') + 1))) = r.x[i];
-      else
-        m.set(sp.p[i].key, r.x[i]);
-    }
-    Json s = Json::object();
-    s["stage"] = st.name;
-    Json ids = Json::array();
-    for (int t : st.tests) ids.push_back(tests_[t].lab->id);
-    s["tests"] = ids;
-    Json keys = Json::array();
-    for (const auto& p : sp.p) {
-      Json pj = Json::object();
-      pj["key"] = p.key;
-      pj["lo"] = p.lo;
-      pj["hi"] = p.hi;
-      pj["log"] = p.log;
-      keys.push_back(pj);
-    }
-    s["params"] = keys;
-    s["start"] = x0;
-    s["best"] = r.x;
-    s["J_best"] = r.J;
-    s["evals"] = r.evals;
-    s["restarts"] = r.restarts;
-    s["status"] = r.status;
-    Json tr = Json::array();
-    for (std::size_t i = 0; i < r.trace_J.size(); ++i) {
-      Json row = Json::object();
-      row["x"] = r.trace_x[i];
-      row["J"] = r.trace_J[i];
-      tr.push_back(row);
-    }
-    s["trace"] = tr;
-    trace.push_back(s);
+    m = with_x(m, sp, r.x);
+    trace.push_back(stage_trace(st, tests_, sp, x0, r, "bobyqa"));
     log("stage " + st.name + " done: J = " + fixed(r.J, 4) + " after " + std::to_string(r.evals) + " evaluations (" +
         r.status + ")");
   }
   return m;
+}
+
+Model Loop::refit_gauss_newton(SimRunner& run, const Model& start, const Resolved& st, int maxeval, double radius,
+                               Json& trace) {
+  ParamSpace sp;
+  sp.p = st.params;
+  const std::vector<double> x0 = stage_x(start, sp);
+  int it = 0;
+  ResidualBatch f = [&](const std::vector<std::vector<double>>& xs) {
+    std::vector<Model> ms;
+    for (const auto& x : xs) ms.push_back(with_x(start, sp, x));
+    const std::vector<Eval> ev = evaluate(run, tests_, ms, st.tests, cc_.seeds, st.name + " gn" + std::to_string(++it));
+    std::vector<std::vector<double>> out;
+    for (std::size_t k = 0; k < ev.size(); ++k) {
+      std::string xt;
+      for (std::size_t i = 0; i < xs[k].size(); ++i) xt += " " + sp.p[i].key + "=" + num(xs[k][i]);
+      log("stage " + st.name + " batch " + std::to_string(it) + " point " + std::to_string(k + 1) + ": J = " +
+          fixed(ev[k].J, 4) + " at" + xt);
+      out.push_back(stacked(ev[k].mean, cc_));
+    }
+    return out;
+  };
+  log("stage " + st.name + ": Gauss-Newton over " + std::to_string(sp.size()) + " parameter(s) on " +
+      std::to_string(st.tests.size()) + " test(s), at most " + std::to_string(maxeval) + " evaluations");
+  const OptResult r = minimize_gauss_newton(f, sp, x0, maxeval, radius, cc_.fd_rel_step, cc_.rho_end);
+  trace.push_back(stage_trace(st, tests_, sp, x0, r, "gauss-newton"));
+  log("stage " + st.name + " done: J = " + fixed(r.J, 4) + " after " + std::to_string(r.evals) + " evaluations (" +
+      r.status + ")");
+  return with_x(start, sp, r.x);
 }
 
 Json Loop::structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const {
@@ -1039,14 +1082,37 @@ int Loop::run() {
   log("diagnosis: " + verdict);
 
   // ---- 4. add the winner: its confirming recalibration, continued for diagnosis.recalibrate_maxeval
-  // evaluations from the confirmed point (a fresh trust region, half the confirmation's radius)
+  // evaluations from the confirmed point: by default Gauss-Newton on the residual vector
+  // (diagnosis.recalibrate_method; BOBYQA's axis-aligned first model does not see a valley between
+  // an effect and the base parameters: docs/calibration.md, ninth run), or BOBYQA with a fresh
+  // trust region of a quarter of calibration.rho_begin
   const Model base_best = null_model;  // the best base model found (the null refit, or the calibrated point)
   Model final_model = base_best;
   Json traces2 = Json::array();
+  std::map<TableKey, DensityTable> final_tables;  ///< measured at the recalibrated point (else empty)
   if (winner) {
     final_model = winner->point;
-    if (c.recalibrate_maxeval > 0)
-      final_model = calibrate(run, winner->point, {joint_stage(winner->e)}, c.recalibrate_maxeval, 0.25 * c.rho_begin, traces2);
+    if (c.recalibrate_maxeval > 0) {
+      if (c.recalibrate_method == "gauss-newton")
+        final_model = refit_gauss_newton(run, winner->point, joint_stage(winner->e), c.recalibrate_maxeval, c.rho_begin, traces2);
+      else
+        final_model = calibrate(run, winner->point, {joint_stage(winner->e)}, c.recalibrate_maxeval, 0.25 * c.rho_begin, traces2);
+    }
+    // (mapping.remap_effects) the winner's tables were measured at the best point of its line; a
+    // recalibration that moved the parameters makes another numerical material again (softer
+    // contacts pack denser at the same preparation friction, SPEC §2): the final model prepares
+    // with tables measured at its own point, as the base model does after mapping.remap
+    const bool moved = final_model.x != winner->point.x || final_model.ev != winner->point.ev;
+    if (c.remap && c.remap_effects && moved) {
+      log("remapping the density at the recalibrated point (mapping.remap_effects)");
+      final_tables = density_tables(run, tkeys, final_model);
+      auto mu = std::make_shared<std::vector<double>>();
+      for (const auto& t : tests_) {
+        bool cl = false;
+        mu->push_back(mu_prep_for(final_tables, t, cl));
+      }
+      final_model.mu_prep = mu;
+    }
   }
 
   // ---- 5. errors before and after, calibration and validation, and Table 2 (the starting values)
@@ -1103,6 +1169,7 @@ int Loop::run() {
     };
     rep["density_tables"] = tables_json(tables);
     if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(tables_start);
+    if (!final_tables.empty()) rep["density_tables_final"] = tables_json(final_tables);
     Json tj = Json::array();
     for (std::size_t i = 0; i < tests_.size(); ++i) {
       const TestInfo& t = tests_[i];
@@ -1319,10 +1386,20 @@ int Loop::run() {
       for (const auto& [key, tb] : winner->tables)
         md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
            << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
-      md << "mu_prep per test (base -> with " << winner->e->name << "): ";
-      for (std::size_t i = 0; i < tests_.size(); ++i)
-        md << (i ? ", " : "") << tests_[i].lab->id << " " << num(tests_[i].mu_prep, 3) << " -> " << num(final_model.mu_prep->at(i), 3);
+      md << "mu_prep per test (base -> with " << winner->e->name << (final_tables.empty() ? "" : " -> recalibrated") << "): ";
+      const auto& mu_winner = winner->point.mu_prep ? *winner->point.mu_prep : *final_model.mu_prep;
+      for (std::size_t i = 0; i < tests_.size(); ++i) {
+        md << (i ? ", " : "") << tests_[i].lab->id << " " << num(tests_[i].mu_prep, 3) << " -> " << num(mu_winner.at(i), 3);
+        if (!final_tables.empty()) md << " -> " << num(final_model.mu_prep->at(i), 3);
+      }
       md << ".\n\n";
+      if (!final_tables.empty()) {
+        md << "The recalibration moved the parameters, so the `final` model prepares with tables measured at its own point: ";
+        for (const auto& [key, tb] : final_tables)
+          md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
+             << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
+        md << "its calibration and validation J below are with these preparations.\n\n";
+      }
     }
     md << "| test | set | type | sigma3 [kPa] | RC [%] | Dr lab [%] | mu_prep | e DEM | Dr DEM [%] |\n|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t i = 0; i < tests_.size(); ++i) {
@@ -1344,7 +1421,12 @@ int Loop::run() {
        << " %. `start` = the starting parameters (Table 2 unless the config says otherwise), `base` = calibrated "
           "base model"
        << (c.confirm_null && !conf_idx.empty() ? " (after the null refit: the base parameters alone with the candidates' confirmation budget)" : "")
-       << ", `final` = with the winning effect, recalibrated.\n\n";
+       << ", `final` = with the winning effect, recalibrated"
+       << (winner && c.recalibrate_maxeval > 0
+               ? " (its confirmed point, then " + c.recalibrate_method + " with at most " +
+                     std::to_string(c.recalibrate_maxeval) + " evaluations: report.json `recalibration`)"
+               : std::string(winner ? " (its confirmed point)" : ""))
+       << ".\n\n";
     md << "| model | calibration J | validation J |\n|---|---|---|\n";
     for (std::size_t k = 0; k < models.size(); ++k)
       md << "| " << mnames[k] << " | " << fixed(ecal[k].J, 4) << " | " << (val.empty() ? std::string("-") : fixed(evalv[k].J, 4)) << " |\n";

@@ -7,7 +7,10 @@ hertz the only candidate, and checks that
     one differs from the base model's by more than 1 % (Hertz contacts pack differently);
   - the cache holds one more set of preparation runs than the base mapping needs (start + remap);
   - with mapping.remap_effects = false (same cache) the candidate has no tables of its own and no
-    further preparation run is made.
+    further preparation run is made;
+  - on cohesion data with diagnosis.recalibrate_maxeval = 7, the winner (cohesion) is recalibrated by
+    Gauss-Newton, never ends worse than its start, and when it moves, the final model gets tables
+    measured at its own point (one more set of preparation runs).
 Fails on any of these.
 
   remap_effects.py --exe build/bin/dem_calibrate --mpiexec mpiexec --config tests/calibration/undeclared_tiny.toml --work DIR
@@ -35,19 +38,19 @@ def preps(cache):
     return sum(1 for _, h, _ in cached_results(cache) if h.get("kind") == "iso")
 
 
-def loop(a, env, mpi, name, sets):
+def loop(a, env, mpi, name, sets, effect="hertz", data="data"):
     cfg = os.path.join(a.work, name + ".toml")
     with open(cfg, "w") as f:
         f.write(set_keys(open(a.config).read(), LOOP + sets))
     out = os.path.join(a.work, name)
-    r = subprocess.run(mpi + [a.exe, "--data", os.path.join(a.work, "data"), "--config", cfg, "--out", out, "--no-plot",
+    r = subprocess.run(mpi + [a.exe, "--data", os.path.join(a.work, data), "--config", cfg, "--out", out, "--no-plot",
                               "--quiet"], env=env, text=True, capture_output=True)
     if r.returncode != 0:
         fail(f"loop {name}: exit {r.returncode}: {r.stderr[-3000:]}")
     rep = json.load(open(os.path.join(out, "report.json")))
-    cand = [c for c in rep["diagnosis"]["candidates"] if c["effect"] == "hertz"]
+    cand = [c for c in rep["diagnosis"]["candidates"] if c["effect"] == effect]
     if len(cand) != 1 or not cand[0].get("confirmed"):
-        fail(f"loop {name}: hertz was not confirmed ({cand})")
+        fail(f"loop {name}: {effect} was not confirmed ({cand})")
     return rep, cand[0]
 
 
@@ -91,6 +94,41 @@ def main():
         fail("mapping.remap_effects = false: the candidate still has its own tables")
     if preps(cache) != before:
         fail(f"mapping.remap_effects = false made {preps(cache) - before} preparation run(s)")
+
+    # the winner's recalibration (diagnosis.recalibrate_method = gauss-newton by default) moves the
+    # parameters away from the point its tables were measured at: the final model gets tables of its
+    # own (one more set of preparation runs) and the report says so. Cohesion data (the tiny config
+    # names it: calib_undeclared_cohesion), cohesion the only candidate.
+    syn = os.path.join(a.work, "synth_coh.toml")
+    with open(syn, "w") as f:
+        f.write(open(a.config).read().rstrip() + '\neffect = "cohesion"\nvalues = { "cohesion.f" = 1.0 }\n')
+    synthesize_quiet(mpi, a.exe, syn, os.path.join(a.work, "data_coh"), os.path.join(a.work, "truth_coh.json"), env)
+    sets = ['diagnosis.candidates=["cohesion"]', "diagnosis.recalibrate_maxeval=7", "calibration.maxeval=8"]
+    # the loop up to its recalibration, then again with it (same cache): the second run's new
+    # preparation runs are the final model's tables
+    loop(a, env, mpi, "coh_norecal", sets[:1] + ["diagnosis.recalibrate_maxeval=0"] + sets[2:], "cohesion", "data_coh")
+    before = preps(cache)
+    rep3, _ = loop(a, env, mpi, "coh_recal", sets, "cohesion", "data_coh")
+    win = rep3["diagnosis"].get("winner")
+    if win != "cohesion":
+        fail(f"recal: the winner is {win!r}, not cohesion (the check needs a recalibrated winner)")
+    rc = rep3.get("recalibration") or []
+    if len(rc) != 1 or rc[0].get("method") != "gauss-newton" or not 1 <= rc[0]["evals"] <= 7:
+        fail(f"recal: want one gauss-newton recalibration of at most 7 evaluations, got {rc}")
+    moved = rc[0]["best"] != rc[0]["start"]
+    extra = preps(cache) - before
+    print(f"recalibration: J {rc[0]['trace'][0]['J']:.4f} -> {rc[0]['J_best']:.4f} in {rc[0]['evals']} evaluations "
+          f"({rc[0]['status']}); moved {moved}; {extra} preparation run(s)")
+    if rc[0]["J_best"] > rc[0]["trace"][0]["J"]:
+        fail("recal: the recalibration ended worse than its start")
+    n_keys3 = len(rep3["density_tables"])
+    if moved:
+        if len(rep3.get("density_tables_final", [])) != n_keys3:
+            fail("recal: the recalibrated final model has no density tables of its own")
+        if extra != n_keys3 * n_mu:
+            fail(f"recal: {extra} preparation run(s) for the final model, want {n_keys3 * n_mu}")
+    elif "density_tables_final" in rep3 or extra != 0:
+        fail("recal: the recalibration did not move, yet the final model was remapped")
     print("PASS")
 
 

@@ -756,6 +756,97 @@ TEST(CalibOptimiser, ARestartSpendsTheRestOfTheBudgetFromTheBestPoint) {
   EXPECT_NE(re.status.find("restart"), std::string::npos) << re.status;
 }
 
+TEST(CalibOptimiser, TheGaussNewtonStepIsTheBoundedLeastSquaresMinimum) {
+  // r(u + d) = r + C d for a linear residual: inside the box the step is the exact solution; with a
+  // short trust box it is the box-constrained minimum (checked against a fine grid), and a
+  // coordinate the residual does not see is not moved.
+  const std::vector<std::vector<double>> C = {{1.0, 0.5, -0.2}, {0.9, 0.6, 0.1}, {0.0, 0.0, 0.0}};
+  const std::vector<double> u{0.3, 0.4, 0.5}, target{0.42, 0.31, 0.9};
+  std::vector<double> r(3, 0.0);  // r = C (u - target): zero at the target
+  for (std::size_t j = 0; j < 3; ++j)
+    for (std::size_t k = 0; k < 3; ++k) r[k] += C[j][k] * (u[j] - target[j]);
+  const std::vector<double> d = gauss_newton_step(r, C, u, 0.5);
+  EXPECT_NEAR(u[0] + d[0], target[0], 1e-6);
+  EXPECT_NEAR(u[1] + d[1], target[1], 1e-6);
+  EXPECT_NEAR(d[2], 0.0, 1e-9) << "a direction the residual does not see";
+  auto q = [&](double a, double b) {
+    double s = 0;
+    for (std::size_t k = 0; k < 3; ++k) s += std::pow(r[k] + C[0][k] * a + C[1][k] * b, 2);
+    return s;
+  };
+  const double box = 0.05;
+  const std::vector<double> db = gauss_newton_step(r, C, u, box);
+  EXPECT_LE(std::fabs(db[0]), box + 1e-12);
+  EXPECT_LE(std::fabs(db[1]), box + 1e-12);
+  double qmin = 1e300;
+  for (int i = 0; i <= 400; ++i)
+    for (int j = 0; j <= 400; ++j) qmin = std::min(qmin, q(-box + 2 * box * i / 400.0, -box + 2 * box * j / 400.0));
+  EXPECT_LE(q(db[0], db[1]), qmin + 1e-9);
+  // the parameter bounds are part of the box: from u = 0.98 no step beyond 1
+  const std::vector<double> de = gauss_newton_step({-1.0}, {{1.0}}, {0.98}, 0.5);
+  EXPECT_NEAR(de[0], 0.02, 1e-12);
+}
+
+TEST(CalibOptimiser, GaussNewtonFollowsAValleyBetweenParameters) {
+  // The ninth run's valley: an effect parameter s that two base parameters can partly stand in for
+  // (r is nearly unchanged along e - 0.5 s, m + 0.3 s), with the start near s's lower bound. The
+  // Gauss-Newton refit moves along the valley to its end within the study's budget of 16; it
+  // evaluates its start first exactly, batches n differences then the 3-point line, keeps the
+  // budget and the bounds, and ends below BOBYQA with the same budget and radius (reported).
+  ParamSpace sp;
+  sp.p = {FreeParam{"e", 0, 1, false}, FreeParam{"m", 0, 1, false}, FreeParam{"s", 0, 10, false}};
+  const double s_true = 1.0;
+  auto res = [&](const std::vector<double>& x) {
+    const double e = x[0] - (0.45 - 0.05 * (x[2] - s_true)), m = x[1] - (0.45 + 0.03 * (x[2] - s_true));
+    return std::vector<double>{4 * e + 0.5 * m, 3 * m - e, 0.05 * (x[2] - s_true) + 0.3 * e * m,
+                               0.02 * (x[2] - s_true) * (x[2] - s_true) / 10.0};
+  };
+  std::vector<std::size_t> batch;
+  ResidualBatch f = [&](const std::vector<std::vector<double>>& xs) {
+    batch.push_back(xs.size());
+    std::vector<std::vector<double>> out;
+    for (const auto& x : xs) {
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        EXPECT_GE(x[i], sp.p[i].lo);
+        EXPECT_LE(x[i], sp.p[i].hi);
+      }
+      out.push_back(res(x));
+    }
+    return out;
+  };
+  const std::vector<double> x0{0.52, 0.39, 0.2};
+  const int budget = 16;
+  const OptResult g = minimize_gauss_newton(f, sp, x0, budget, 0.2, 0.05, 0.01);
+  ASSERT_FALSE(g.trace_x.empty());
+  EXPECT_EQ(g.trace_x[0], x0);
+  EXPECT_LE(g.evals, budget);
+  EXPECT_EQ(g.evals, static_cast<int>(g.trace_x.size()));
+  ASSERT_GE(batch.size(), 3u);
+  EXPECT_EQ(batch[0], 1u);
+  for (std::size_t i = 1; i < batch.size(); ++i) EXPECT_EQ(batch[i], i % 2 == 1 ? sp.size() : 3u) << "batch " << i;
+  auto J = [&](const std::vector<double>& x) {
+    double s = 0;
+    for (double v : res(x)) s += v * v;
+    return std::sqrt(s);
+  };
+  const double J0 = J(x0);
+  EXPECT_NEAR(g.J, J(g.x), 1e-12);
+  EXPECT_LT(g.J, 0.1 * J0) << "from J " << J0 << " to " << g.J << " at s = " << g.x[2];
+  EXPECT_NEAR(g.x[2], s_true, 0.3);
+  const OptResult b = minimize_bobyqa(J, sp, x0, budget, 0.1, 0.02, true);
+  EXPECT_LT(g.J, b.J) << "BOBYQA with the same budget: J " << b.J << " at s = " << b.x[2];
+  // never worse than the start, whatever the residual
+  const OptResult flat = minimize_gauss_newton(
+      [](const std::vector<std::vector<double>>& xs) {
+        std::vector<std::vector<double>> out;
+        for (const auto& x : xs) out.push_back({1.0 + 0.1 * std::sin(50 * x[0] + 31 * x[1] + 7 * x[2])});
+        return out;
+      },
+      sp, x0, budget, 0.2, 0.05, 0.01);
+  EXPECT_LE(flat.J, 1.0 + 0.1 * std::sin(50 * x0[0] + 31 * x0[1] + 7 * x0[2]) + 1e-15);
+  EXPECT_LE(flat.evals, budget);
+}
+
 // ---------------------------------------------------------------- config
 
 TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
@@ -775,6 +866,9 @@ TEST(CalibConfigFile, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(msg("[objective]\nw_q = -1\n").find("objective.w_q"), std::string::npos);
   EXPECT_NE(msg("[solver.sample]\nscal = 1\n").find("scal"), std::string::npos);
   EXPECT_NE(msg("[diagnosis]\ncriterion = \"xyz\"\n").find("aic or bic"), std::string::npos);
+  EXPECT_EQ(CalibConfig().recalibrate_method, "gauss-newton");
+  EXPECT_EQ(CalibConfig::from_string("[diagnosis]\nrecalibrate_method = \"bobyqa\"\n").recalibrate_method, "bobyqa");
+  EXPECT_NE(msg("[diagnosis]\nrecalibrate_method = \"lm\"\n").find("gauss-newton or bobyqa"), std::string::npos);
   // synthetic tests: [sigma3, Dr] or [sigma3, Dr, rate, H/D] (0 = not given)
   const CalibConfig s = CalibConfig::from_string("[synthesize]\ntests = [[50.0, 70.0], [100.0, 60.0, 0.5, 1.0]]\n");
   ASSERT_EQ(s.syn_tests.size(), 2u);

@@ -70,6 +70,7 @@ struct CalibConfig {
   int confirm_maxeval = 12;        ///< BOBYQA evaluations of each confirming joint recalibration
   bool confirm_null = true;        ///< the base model alone gets the same refit; candidates are scored against it
   int recalibrate_maxeval = 16;    ///< further evaluations continuing the winner's confirmation (0: none)
+  std::string recalibrate_method = "gauss-newton";  ///< the winner's recalibration: gauss-newton | bobyqa
   std::string criterion = "aic";
   /// A winner must explain at least this share of the systematic residual, (J_null^2 - J^2) /
   /// (J_null^2 - J_noise^2): an effect that buys a few per cent of a misfit it does not explain is

@@ -50,4 +50,34 @@ OptResult minimize_bobyqa(const std::function<double(const std::vector<double>&)
                           const std::vector<double>& x0, int maxeval, double rho_begin, double rho_end,
                           bool restart = false);
 
+/// Stacked residual vectors of several points (parameter units) evaluated in ONE batch (several
+/// simulations at once); |r|^2 = J^2 (objective.hpp stacked()). Collective, like the objective.
+using ResidualBatch =
+    std::function<std::vector<std::vector<double>>(const std::vector<std::vector<double>>& xs)>;
+
+/// The bounded Gauss-Newton step at u (normalised coordinates): the delta minimising
+/// |r + sum_j delta_j cols_j|^2 over the box max(-u_i, -radius) <= delta_i <= min(1 - u_i, radius)
+/// (a trust box inside the parameter bounds), with a ridge of 1e-10 x the mean column norm^2 so
+/// that a direction the residual does not see stays at 0 (minimum-norm step). The quadratic is
+/// minimised by NLopt's SLSQP, exact for a bound-constrained least-squares problem.
+std::vector<double> gauss_newton_step(const std::vector<double>& r, const std::vector<std::vector<double>>& cols,
+                                      const std::vector<double>& u, double radius);
+
+/// Derivative-free Gauss-Newton with a line and a trust box, for a least-squares objective whose
+/// residual vector is available (the calibration's stacked residual). Each iteration evaluates, in
+/// one batch, a forward difference of step h per normalised coordinate (backward where u + h > 1),
+/// takes the bounded Gauss-Newton step within the trust box (gauss_newton_step), and evaluates, in
+/// a second batch, the line at kGaussNewtonLine x the step (clipped into the bounds). The best point
+/// evaluated so far becomes the current point; the box doubles when the line's longest point was
+/// best, halves when its shortest was, and shrinks 4x when no point improved, until it is below
+/// radius_min or fewer than n + 3 evaluations of maxeval remain. The start is evaluated first and
+/// competes: the result is never worse than x0. Unlike BOBYQA's first quadratic model (2n + 1
+/// points along the axes, no cross terms), J^T J sees a valley between parameters after n + 1 points
+/// (docs/calibration.md, ninth run: stiffening s against E*rs and mu_ss).
+OptResult minimize_gauss_newton(const ResidualBatch& f, const ParamSpace& space, const std::vector<double>& x0,
+                                int maxeval, double radius, double h, double radius_min);
+
+/// The step factors of minimize_gauss_newton's line.
+inline constexpr double kGaussNewtonLine[3] = {0.5, 1.0, 2.0};
+
 }  // namespace dem::calib
