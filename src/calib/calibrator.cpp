@@ -321,7 +321,6 @@ OptResult minimize_gauss_newton(const ResidualBatch& f, const ParamSpace& space,
     r.J = Jc;
     r.x = r.trace_x[first + best];
   }
-  r.restarts = 0;
   r.status += ", " + std::to_string(iterations) + " Gauss-Newton iteration(s)";
   return r;
 }

@@ -68,9 +68,10 @@ std::vector<double> gauss_newton_step(const std::vector<double>& r, const std::v
 /// one batch, a forward difference of step h per normalised coordinate (backward where u + h > 1),
 /// takes the bounded Gauss-Newton step within the trust box (gauss_newton_step), and evaluates, in
 /// a second batch, the line at kGaussNewtonLine x the step (clipped into the bounds). The best point
-/// evaluated so far becomes the current point; the box doubles when the line's longest point was
-/// best, halves when its shortest was, and shrinks 4x when no point improved, until it is below
-/// radius_min or fewer than n + 3 evaluations of maxeval remain. The start is evaluated first and
+/// evaluated so far becomes the current point; the box doubles (to at most 0.5) when the line's
+/// longest point was best, halves when its shortest was, and shrinks 4x when no point improved,
+/// until it is below radius_min or fewer than n + 3 evaluations of maxeval remain (the n
+/// differences and the 3-point line of one more iteration). The start is evaluated first and
 /// competes: the result is never worse than x0. Unlike BOBYQA's first quadratic model (2n + 1
 /// points along the axes, no cross terms), J^T J sees a valley between parameters after n + 1 points
 /// (docs/calibration.md, ninth run: stiffening s against E*rs and mu_ss).
