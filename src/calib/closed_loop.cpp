@@ -389,6 +389,15 @@ class Loop : public Core {
       if (cal ? tests_[i].cal : tests_[i].val) v.push_back(static_cast<int>(i));
     return v;
   }
+  /// Every test's preparation friction from `tables` (a model's own preparations, Model::mu_prep).
+  std::shared_ptr<std::vector<double>> preparations(const std::map<TableKey, DensityTable>& tables) const {
+    auto mu = std::make_shared<std::vector<double>>();
+    for (const auto& t : tests_) {
+      bool clamped = false;
+      mu->push_back(mu_prep_for(tables, t, clamped));
+    }
+    return mu;
+  }
   /// Staged BOBYQA from `start`; each evaluation runs every stage test at `seeds` ({} = calibration.seeds).
   Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, double rho_begin,
                   Json& trace, const std::vector<long>& seeds = {});
@@ -609,6 +618,12 @@ std::vector<double> stage_x(const Model& m, const ParamSpace& sp) {
     x0.push_back(std::clamp(is_effect_key(p.key) ? m.ev.at(effect_index(p.key)) : m.get(p.key), p.lo, p.hi));
   return x0;
 }
+/// " key=value ..." of a stage point, for the progress log.
+std::string point_text(const ParamSpace& sp, const std::vector<double>& x) {
+  std::string t;
+  for (std::size_t i = 0; i < x.size(); ++i) t += " " + sp.p[i].key + "=" + num(x[i]);
+  return t;
+}
 /// m with the stage's free parameters set to x.
 Model with_x(Model m, const ParamSpace& sp, const std::vector<double>& x) {
   for (std::size_t i = 0; i < x.size(); ++i) {
@@ -667,9 +682,7 @@ Model Loop::calibrate(SimRunner& run, const Model& start, const std::vector<Reso
     int it = 0;
     auto f = [&](const std::vector<double>& x) {
       const Eval e = std::move(evaluate(run, tests_, {with_x(m, sp, x)}, st.tests, sd, st.name + " it" + std::to_string(++it))[0]);
-      std::string xs;
-      for (std::size_t i = 0; i < x.size(); ++i) xs += " " + sp.p[i].key + "=" + num(x[i]);
-      log("stage " + st.name + " eval " + std::to_string(it) + ": J = " + fixed(e.J, 4) + " at" + xs);
+      log("stage " + st.name + " eval " + std::to_string(it) + ": J = " + fixed(e.J, 4) + " at" + point_text(sp, x));
       return e.J;
     };
     log("stage " + st.name + ": BOBYQA over " + std::to_string(sp.size()) + " parameter(s) on " +
@@ -695,10 +708,8 @@ Model Loop::refit_gauss_newton(SimRunner& run, const Model& start, const Resolve
     const std::vector<Eval> ev = evaluate(run, tests_, ms, st.tests, cc_.seeds, st.name + " gn" + std::to_string(++it));
     std::vector<std::vector<double>> out;
     for (std::size_t k = 0; k < ev.size(); ++k) {
-      std::string xt;
-      for (std::size_t i = 0; i < xs[k].size(); ++i) xt += " " + sp.p[i].key + "=" + num(xs[k][i]);
       log("stage " + st.name + " batch " + std::to_string(it) + " point " + std::to_string(k + 1) + ": J = " +
-          fixed(ev[k].J, 4) + " at" + xt);
+          fixed(ev[k].J, 4) + " at" + point_text(sp, xs[k]));
       out.push_back(stacked(ev[k].mean, cc_));
     }
     return out;
@@ -990,12 +1001,7 @@ int Loop::run() {
         // friction for each test's relative density (item 1), measured at the best point of its line
         log("remapping the density with '" + cd.e->name + "' on (mapping.remap_effects)");
         cd.tables = density_tables(run, tkeys, line_models[best]);
-        auto mu = std::make_shared<std::vector<double>>();
-        for (const auto& t : tests_) {
-          bool cl = false;
-          mu->push_back(mu_prep_for(cd.tables, t, cl));
-        }
-        line_models[best].mu_prep = mu;
+        line_models[best].mu_prep = preparations(cd.tables);
       }
       cd.point = calibrate(run, line_models[best], {joint_stage(cd.e)}, c.confirm_maxeval, 0.5 * c.rho_begin, conf_traces);
     }
@@ -1106,12 +1112,7 @@ int Loop::run() {
     if (c.remap && c.remap_effects && moved) {
       log("remapping the density at the recalibrated point (mapping.remap_effects)");
       final_tables = density_tables(run, tkeys, final_model);
-      auto mu = std::make_shared<std::vector<double>>();
-      for (const auto& t : tests_) {
-        bool cl = false;
-        mu->push_back(mu_prep_for(final_tables, t, cl));
-      }
-      final_model.mu_prep = mu;
+      final_model.mu_prep = preparations(final_tables);
     }
   }
 
@@ -1379,15 +1380,18 @@ int Loop::run() {
         md << (i ? ", " : "") << tests_[i].lab->id << " " << num(mu_start[i], 3) << " -> " << num(tests_[i].mu_prep, 3);
       md << ".\n\n";
     }
-    if (winner && final_model.mu_prep) {
+    auto table_ranges = [&](const std::map<TableKey, DensityTable>& tbs) {
+      for (const auto& [key, tb] : tbs)
+        md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
+           << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
+    };
+    if (winner && winner->point.mu_prep) {
       md << "**Remapped with the winner** (mapping.remap_effects): '" << winner->e->name
          << "' makes another numerical material, so its refit and the `final` model prepare with tables measured with it on ("
             "at the best point of its Gauss-Newton line): ";
-      for (const auto& [key, tb] : winner->tables)
-        md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
-           << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
+      table_ranges(winner->tables);
       md << "mu_prep per test (base -> with " << winner->e->name << (final_tables.empty() ? "" : " -> recalibrated") << "): ";
-      const auto& mu_winner = winner->point.mu_prep ? *winner->point.mu_prep : *final_model.mu_prep;
+      const std::vector<double>& mu_winner = *winner->point.mu_prep;
       for (std::size_t i = 0; i < tests_.size(); ++i) {
         md << (i ? ", " : "") << tests_[i].lab->id << " " << num(tests_[i].mu_prep, 3) << " -> " << num(mu_winner.at(i), 3);
         if (!final_tables.empty()) md << " -> " << num(final_model.mu_prep->at(i), 3);
@@ -1395,9 +1399,7 @@ int Loop::run() {
       md << ".\n\n";
       if (!final_tables.empty()) {
         md << "The recalibration moved the parameters, so the `final` model prepares with tables measured at its own point: ";
-        for (const auto& [key, tb] : final_tables)
-          md << "RC " << num(key.rc, 3) << " % at " << num(tb.sigma_kPa) << " kPa" << (key.hd > 0 ? " H/D " + num(key.hd, 3) : "")
-             << ": e " << fixed(tb.e_min(), 4) << "-" << fixed(tb.e_max(), 4) << "; ";
+        table_ranges(final_tables);
         md << "its calibration and validation J below are with these preparations.\n\n";
       }
     }
