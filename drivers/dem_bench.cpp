@@ -3,6 +3,10 @@
 //   mpirun -n N dem_bench --packing packing.data --walls walls.txt [--steps 2000] [--settle 2000]
 //          [--dt 1e-6] [--skin 1.5e-4] [--platen-speed 0.02] [--set contact.ss.mu=0.3 ...]
 //          [--rubber-min-diameter 3e-3]     (the 30 % rubber mixture packing: big = rubber)
+//   mpirun -n N dem_bench --sample DIR/sample.h5 [--platen-speed V] [--steps 2000] [--settle 0]
+//          (a prepared sample of dem_triaxial --stop-after isotropic: its particles, contact
+//          history, walls, time step, skin and contact parameters; the kernel on the production's
+//          own state, the baseline of tools/bench/production.sh)
 //
 // The workload of tools/bench/peers (PEERS_README.md): the x walls move inward at --platen-speed
 // each, the lateral walls stand still; Table 2 contact parameters (config defaults, --set to change) and PFC local
@@ -23,7 +27,9 @@
 #include "dem/contact/contact_kernel.hpp"
 #include "dem/core/error.hpp"
 #include "dem/core/version.hpp"
+#include "dem/io/checkpoint.hpp"
 #include "dem/io/packing.hpp"
+#include "dem/particles/sample_generator.hpp"
 #include "dem/parallel/comm.hpp"
 #include "dem/particles/space_filling.hpp"
 #include "dem/sim/simulation.hpp"
@@ -84,18 +90,23 @@ int main(int argc, char** argv) {
   dem::MpiEnv env(argc, argv);
   const dem::Comm world = dem::Comm::world();
   CLI::App app{"DEM throughput benchmark on a packing shared with the peer codes"};
-  std::string packing, walls_file, method;  // empty: the config default (decomposition.method)
+  std::string packing, walls_file, sample, method;  // empty: the config default (decomposition.method)
   long steps = 2000, settle = 2000;
   double dt = 1e-6, skin = 1.5e-4, vplaten = 0.02, damping = -1;
   std::vector<std::string> sets;
   std::vector<int> rubber_types;
   double rubber_min_d = 0;
-  app.add_option("--packing", packing, "LAMMPS data file (atom style sphere)")->required();
-  app.add_option("--walls", walls_file, "walls file: xlo xhi ylo yhi zlo zhi")->required();
+  auto* o_pk = app.add_option("--packing", packing, "LAMMPS data file (atom style sphere)");
+  auto* o_w = app.add_option("--walls", walls_file, "walls file: xlo xhi ylo yhi zlo zhi");
+  auto* o_s = app.add_option("--sample", sample,
+                             "prepared sample of dem_triaxial (sample.h5 or a checkpoint) instead of --packing/--walls: "
+                             "its particles, contact history, walls, dt, skin and contact parameters");
+  o_pk->needs(o_w)->excludes(o_s);
+  o_w->needs(o_pk);
   app.add_option("--steps", steps, "timed steps");
   app.add_option("--settle", settle, "untimed steps before timing (friction and rolling on)");
-  app.add_option("--dt", dt, "time step [s]");
-  app.add_option("--skin", skin, "Verlet skin [m]");
+  auto* o_dt = app.add_option("--dt", dt, "time step [s] (with --sample: the sample's)");
+  auto* o_skin = app.add_option("--skin", skin, "Verlet skin [m] (with --sample: neighbor.skin_rel x d50 of its config)");
   app.add_option("--platen-speed", vplaten, "speed of each x wall towards the sample [m/s]");
   app.add_option("--damping", damping, "local damping (default: config integration.local_damping)");
   app.add_option("--decomposition", method, "cartesian or metis");
@@ -107,15 +118,28 @@ int main(int argc, char** argv) {
                        "print the code version and exit");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (packing.empty() == sample.empty()) throw dem::InputError("give --packing and --walls, or --sample");
     dem::Config cfg;
+    dem::Packing pk;
+    dem::Walls walls;
+    dem::CheckpointData smp;
+    if (!sample.empty()) {
+      smp = dem::read_checkpoint(sample);
+      cfg = dem::Config::from_string(smp.meta.config_toml, sample);
+      pk.particles = std::move(smp.particles);  // ids as at generation
+      walls.pos = smp.meta.wall_pos;
+      walls.vel.fill(0.0);
+      if (!o_dt->count()) dt = smp.meta.dt;
+      if (!o_skin->count())
+        skin = cfg.get_real("neighbor.skin_rel") *
+               dem::Psd(cfg.get_table("sample.sand_psd"), "sample.sand_psd").quantile(0.5);
+    }
     for (const auto& s : sets) cfg.set_override(s);
-    dem::Packing pk = dem::read_lammps_data(packing, rubber_types);
-    if (rubber_min_d > 0)
-      for (auto& p : pk.particles)
-        if (2.0 * p.radius0 >= rubber_min_d) p.mat = dem::Material::Rubber;
-    long n_rubber = 0;
-    for (const auto& p : pk.particles) n_rubber += (p.mat == dem::Material::Rubber);
-    {
+    if (sample.empty()) {
+      pk = dem::read_lammps_data(packing, rubber_types);
+      if (rubber_min_d > 0)
+        for (auto& p : pk.particles)
+          if (2.0 * p.radius0 >= rubber_min_d) p.mat = dem::Material::Rubber;
       // our ids follow a space-filling curve (as at generation); the file's order is random
       std::vector<dem::Vec3> pos;
       for (const auto& p : pk.particles) pos.push_back(p.x);
@@ -126,17 +150,27 @@ int main(int argc, char** argv) {
         v[k].id = static_cast<dem::ParticleId>(k + 1);
       }
       pk.particles.swap(v);
+      walls = dem::read_walls_file(walls_file);
     }
-    const dem::Walls walls = dem::read_walls_file(walls_file);
+    long n_rubber = 0;
+    for (const auto& p : pk.particles) n_rubber += (p.mat == dem::Material::Rubber);
     dem::SimSettings s;
     s.dt = dt;
     s.skin = skin;
     s.local_damping = damping >= 0 ? damping : cfg.get_real("integration.local_damping");
     s.table = dem::ContactTable::from_config(cfg);
-    s.wall_params.fill(s.table[dem::ContactType::Wall]);
+    if (sample.empty())
+      s.wall_params.fill(s.table[dem::ContactType::Wall]);
+    else
+      s.wall_params = dem::wall_params_from_config(cfg);  // as dem_triaxial
     s.decomposition = method.empty() ? cfg.get_string("decomposition.method") : method;
     dem::Simulation sim(world, s);
     sim.initialize(pk.particles, walls);
+    pk = dem::Packing{};  // the file's copy is not part of the run's memory
+    if (!sample.empty()) {
+      sim.install_history(std::move(smp.pairs), std::move(smp.walls));
+      smp = dem::CheckpointData{};
+    }
     Platens settle_ctrl(0.0), ctrl(vplaten);
     for (long k = 0; k < settle; ++k) sim.step(settle_ctrl);
     sim.timers().reset();

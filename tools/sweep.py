@@ -5,6 +5,7 @@ usage: /usr/bin/python3 tools/sweep.py expand SWEEP.toml OUTDIR [--set key=value
        /usr/bin/python3 tools/sweep.py status OUTDIR [--unfinished-indices]
        /usr/bin/python3 tools/sweep.py test-status TESTDIR
        /usr/bin/python3 tools/sweep.py summarize OUTDIR [--out DIR] [--no-figures]
+       /usr/bin/python3 tools/sweep.py runs OUTDIR [--out runs.csv] [--cores 64 ...]
 
 A SWEEP file is TOML (docs/sweeps.md):
 
@@ -44,6 +45,11 @@ written by job_scripts/run_one.sh), then the shared preparations. `test-status` 
 `summarize` writes OUTDIR/summary/summary.csv and summary.h5 (one row per test: phi_p, eta, eps1
 at the peak, eps_v at 15 %, Zm, strong ratios, strong fabric, <fn>, measured b, wall time ...)
 and runs tools/figures.py on the sweep into OUTDIR/summary/figures.
+`runs` gathers every run of the tests and shared preparations (their runs.csv rows: test, kind,
+action, start and end in UTC, wall seconds, ranks, exit code) into one table (--out), and prints
+the busy wall time (the union of the runs' intervals), the core time, and for each --cores the
+wall time of the same runs at one rank per core (preparations first, then the tests sheared from
+them, longest first).
 """
 import argparse
 import concurrent.futures
@@ -59,6 +65,7 @@ import sys
 import tomllib
 
 from sweep_io import flatten, read_preparations, read_runs, sweep_tests, test_status
+from sweep_runs import cmd_runs
 from sweep_summary import cmd_summarize
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -369,9 +376,13 @@ def main(argv):
     m.add_argument("outdir")
     m.add_argument("--out", help="folder for the summary (default OUTDIR/summary)")
     m.add_argument("--no-figures", action="store_true")
+    r = sub.add_parser("runs", help="every run of the sweep in one table, busy wall time, projection to more cores")
+    r.add_argument("outdir")
+    r.add_argument("--out", help="write the run table (CSV) here")
+    r.add_argument("--cores", type=int, nargs="+", default=[64], help="project the wall time to these core counts")
     a = ap.parse_args(argv)
     return {"expand": cmd_expand, "status": cmd_status, "test-status": cmd_test_status,
-            "summarize": cmd_summarize}[a.cmd](a)
+            "summarize": cmd_summarize, "runs": cmd_runs}[a.cmd](a)
 
 
 if __name__ == "__main__":

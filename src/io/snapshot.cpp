@@ -1,6 +1,7 @@
 #include "dem/io/snapshot.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <initializer_list>
 #include <sstream>
 
@@ -28,7 +29,10 @@ WallGeometry wall_geometry(const Walls& w) {
 SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const std::string& rel,
                             const std::string& label, double eps1) {
   const auto& ps = sim.particles();
+  constexpr std::size_t kParticleBytes = sizeof(ParticleId) + 1 + sizeof(double) + 4 * sizeof(Vec3);
+  constexpr std::size_t kContactBytes = 2 * sizeof(ParticleId) + 1 + sizeof(double) + 3 * sizeof(Vec3);
   std::vector<char> buf;
+  buf.reserve(sizeof(std::uint64_t) + ps.n_owned() * kParticleBytes);
   ByteWriter w(buf);
   w.put(static_cast<std::uint64_t>(ps.n_owned()));
   for (std::size_t a = 0; a < ps.n_owned(); ++a) {
@@ -40,22 +44,26 @@ SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const
     w.put(ps.w[a]);
     w.put(ps.f[a]);
   }
-  const LocalNetwork net = local_network(sim);
-  w.put(static_cast<std::uint64_t>(net.contacts.size()));
-  for (const auto& c : net.contacts) {
-    w.put(c.lo);
-    w.put(c.hi);
-    w.put(static_cast<std::uint8_t>(c.type));
-    w.put(c.fn);
-    w.put(c.ft);
-    w.put(c.n);
-    w.put(c.branch);
+  {
+    const LocalNetwork net = local_network(sim);  // freed before the gather
+    buf.reserve(buf.size() + sizeof(std::uint64_t) + net.contacts.size() * kContactBytes +
+                kNumWalls * 3 * sizeof(FixedSum));
+    w.put(static_cast<std::uint64_t>(net.contacts.size()));
+    for (const auto& c : net.contacts) {
+      w.put(c.lo);
+      w.put(c.hi);
+      w.put(static_cast<std::uint8_t>(c.type));
+      w.put(c.fn);
+      w.put(c.ft);
+      w.put(c.n);
+      w.put(c.branch);
+    }
   }
   // this step's wall forces (the particles' f are this step's too), summed exactly over the ranks
   const WallSums& ws = sim.local_wall_sums();
   for (int k = 0; k < kNumWalls; ++k)
     for (int c = 0; c < 3; ++c) w.put(ws.force[k][c]);
-  const auto all = sim.comm().gather_bytes(buf, 0);
+  auto all = sim.comm().gather_bytes(std::move(buf), 0);
   SnapshotInfo info;
   info.file = rel;
   info.label = label;
@@ -67,7 +75,25 @@ SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const
   std::vector<std::uint8_t> mat, ct;
   std::vector<double> rad, x, v, om, f, fn, ft, n, br;
   WallSums wall_total;
-  for (const auto& b : all) {
+  {
+    // exact sizes from the record counts of every rank's message
+    std::size_t np_all = 0, nc_all = 0;
+    for (const auto& b : all) {
+      ByteReader r(b);
+      const auto np = r.get<std::uint64_t>();
+      if (b.size() < sizeof(std::uint64_t) * 2 + np * kParticleBytes)
+        throw Error("snapshot " + rel + ": a rank's message is truncated");
+      std::uint64_t nc = 0;
+      std::memcpy(&nc, b.data() + sizeof(std::uint64_t) + np * kParticleBytes, sizeof nc);
+      np_all += np;
+      nc_all += nc;
+    }
+    id.reserve(np_all); mat.reserve(np_all); rad.reserve(np_all);
+    for (auto* vec : {&x, &v, &om, &f}) vec->reserve(3 * np_all);
+    lo.reserve(nc_all); hi.reserve(nc_all); ct.reserve(nc_all); fn.reserve(nc_all);
+    for (auto* vec : {&ft, &n, &br}) vec->reserve(3 * nc_all);
+  }
+  for (auto& b : all) {
     ByteReader r(b);
     const auto np = r.get<std::uint64_t>();
     for (std::uint64_t k = 0; k < np; ++k) {
@@ -92,6 +118,7 @@ SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const
     }
     for (int k = 0; k < kNumWalls; ++k)
       for (int c = 0; c < 3; ++c) wall_total.force[k][c] += r.get<FixedSum>();
+    std::vector<char>().swap(b);  // decoded
   }
   // Rows in id order (particles) and (lower id, higher id) order (contacts), not in rank order, so a
   // snapshot does not depend on the rank count or on how the particles happen to be partitioned

@@ -17,11 +17,22 @@ void PairList::clear() {
   results_current = false;
 }
 
+namespace {
+/// Grow v to n elements with 1/16 headroom, not the doubling of resize (the lists change by a few
+/// per cent between rebuilds).
+template <class T>
+void fit(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() < n) v.reserve(n + n / 16);
+  v.resize(n);
+}
+}  // namespace
+
 void PairList::resize_results() {
   const std::size_t n = i.size();
-  hist.resize(n);
-  active.resize(n, 0);
-  F.resize(n); Fn.resize(n);
+  fit(hist, n);
+  fit(active, n);
+  fit(F, n);
+  fit(Fn, n);
   results_current = false;
 }
 
@@ -61,7 +72,10 @@ double split_radius(const ParticleStore& ps) {
 }  // namespace
 
 void build_pair_list(const ParticleStore& ps, double skin, PairList& out, NeighborStats* stats) {
+  const std::size_t before = out.size();
   out.clear();
+  out.i.reserve(before + before / 16);  // about the last list's size, not a doubling
+  out.j.reserve(before + before / 16);
   const std::size_t n = ps.size();
   const std::size_t nown = ps.n_owned();
   if (n == 0) return;
@@ -188,20 +202,16 @@ void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs) {
     if (start[r + 1] - start[r] > 1)
       std::sort(order.begin() + start[r], order.begin() + start[r + 1],
                 [&](std::int32_t a, std::int32_t b) { return rank[pairs.j[a]] < rank[pairs.j[b]]; });
-  std::vector<std::int32_t> ni(np), nj(np);
-  std::vector<ContactHistory> nh(np);
-  std::vector<std::uint8_t> na(np);
-  for (std::size_t k = 0; k < np; ++k) {
-    const std::int32_t o = order[k];
-    ni[k] = pairs.i[o];
-    nj[k] = pairs.j[o];
-    nh[k] = pairs.hist[o];
-    na[k] = pairs.active[o];
+  {
+    std::vector<std::int32_t> tmp(np);
+    for (std::size_t k = 0; k < np; ++k) tmp[k] = pairs.i[order[k]];
+    pairs.i.swap(tmp);
+    for (std::size_t k = 0; k < np; ++k) tmp[k] = pairs.j[order[k]];
+    pairs.j.swap(tmp);
   }
-  pairs.i.swap(ni);
-  pairs.j.swap(nj);
-  pairs.hist.swap(nh);
-  pairs.active.swap(na);
+  // no history yet: the rebuild attaches it after this sort (HistoryMap::attach)
+  std::fill(pairs.hist.begin(), pairs.hist.end(), ContactHistory{});
+  std::fill(pairs.active.begin(), pairs.active.end(), std::uint8_t{0});
   pairs.type.resize(np);
   for (std::size_t k = 0; k < np; ++k)
     pairs.type[k] = static_cast<std::uint8_t>(pair_type(ps.mat[pairs.i[k]], ps.mat[pairs.j[k]]));

@@ -1,5 +1,7 @@
 #include "dem/parallel/comm.hpp"
 
+#include <malloc.h>
+
 #include <mpi.h>
 
 #include <cstring>
@@ -48,6 +50,10 @@ void sync_op(void* in, void* inout, int* len, MPI_Datatype*) {
 }  // namespace
 
 MpiEnv::MpiEnv(int& argc, char**& argv) {
+  // Arrays of 1 MiB and more get their own mapping, returned to the system when freed: the
+  // neighbour rebuild frees and reallocates the pair arrays, and glibc's default (a threshold that
+  // rises with every large free) would keep them in the heap, where freed memory stays resident.
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
   int init = 0;
   MPI_Initialized(&init);
   if (!init) MPI_Init(&argc, &argv);
@@ -160,22 +166,29 @@ void Comm::bcast_string(std::string& s, int root) const {
   s.assign(v.begin(), v.end());
 }
 
-std::vector<std::vector<char>> Comm::gather_bytes(const std::vector<char>& mine, int root) const {
-  const int n = size();
+std::vector<std::vector<char>> Comm::gather_bytes(std::vector<char> mine, int root) const {
+  // each message lands in its own buffer on the root (no second, concatenated copy); the root's
+  // own is moved
+  const int n = size(), tag = 7201;
   int len = static_cast<int>(mine.size());
-  std::vector<int> lens(n), displ(n);
+  std::vector<int> lens(n);
   MPI_Gather(&len, 1, MPI_INT, lens.data(), 1, MPI_INT, root, impl_->comm);
-  std::vector<char> all;
-  if (rank() == root) {
-    long tot = 0;
-    for (int r = 0; r < n; ++r) { displ[r] = static_cast<int>(tot); tot += lens[r]; }
-    all.resize(tot);
-  }
-  MPI_Gatherv(mine.data(), len, MPI_BYTE, all.data(), lens.data(), displ.data(), MPI_BYTE, root, impl_->comm);
   std::vector<std::vector<char>> out;
-  if (rank() == root) {
-    for (int r = 0; r < n; ++r) out.emplace_back(all.begin() + displ[r], all.begin() + displ[r] + lens[r]);
+  if (rank() != root) {
+    MPI_Send(mine.data(), len, MPI_BYTE, root, tag, impl_->comm);
+    return out;
   }
+  out.resize(n);
+  std::vector<MPI_Request> req;
+  req.reserve(n);
+  for (int r = 0; r < n; ++r) {
+    if (r == root) continue;
+    out[r].resize(lens[r]);
+    req.emplace_back();
+    MPI_Irecv(out[r].data(), lens[r], MPI_BYTE, r, tag, impl_->comm, &req.back());
+  }
+  out[root] = std::move(mine);
+  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
   return out;
 }
 

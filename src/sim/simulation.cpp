@@ -69,9 +69,9 @@ void Simulation::initialize(const std::vector<InitialParticle>& all, const Walls
   flags_ = StepFlags{};
 }
 
-void Simulation::install_history(const std::vector<PairHistoryEntry>& pairs, const std::vector<WallHistoryEntry>& walls) {
-  pending_pairs_ = pairs;
-  pending_walls_ = walls;
+void Simulation::install_history(std::vector<PairHistoryEntry> pairs, std::vector<WallHistoryEntry> walls) {
+  pending_pairs_ = std::move(pairs);
+  pending_walls_ = std::move(walls);
   rebuild_pending_ = true;
 }
 
@@ -106,12 +106,14 @@ void Simulation::rebuild() {
   {
     StageTimers::Scope t(timers_, Stage::Migration);
     hist_.clear();
-    hist_.reserve(pairs_.size() + pending_pairs_.size());
+    std::size_t n_active = pending_pairs_.size();
+    for (std::size_t k = 0; k < pairs_.size(); ++k) n_active += pairs_.active[k];
+    hist_.reserve(n_active);  // exact: the history is the largest array of the rebuild
     hist_.collect(ps_, pairs_, wall_list_);
     for (const auto& e : pending_pairs_) hist_.insert(e);
     for (const auto& e : pending_walls_) hist_.insert(e);
-    pending_pairs_.clear();
-    pending_walls_.clear();
+    std::vector<PairHistoryEntry>().swap(pending_pairs_);  // freed, not only emptied
+    std::vector<WallHistoryEntry>().swap(pending_walls_);
     // 2. load balance: measure every check_every rebuilds, repartition past the threshold
     bool repartition = repartition_pending_;
     const double reach = 2.0 * r_max_ + s_.skin;
@@ -148,6 +150,7 @@ void Simulation::rebuild() {
     build_wall_list(ps_, walls_, s_.skin, wall_list_);
     sort_pairs_by_id(ps_, pairs_);
     hist_.attach(ps_, pairs_, wall_list_);
+    hist_.release();  // between rebuilds the history lives in the lists
   }
   walls_ref_ = walls_.pos;
   rebuild_pending_ = false;

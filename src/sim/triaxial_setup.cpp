@@ -96,7 +96,8 @@ void TriaxialTest::make_output_folders(bool clear) {
   if (comm_.is_master()) {
     try {
       if (clear && (holds_results(dir_) || fs::exists(dir_ + "/sample.h5"))) {
-        for (const char* p : {"results.h5", "timeseries.csv", "snapshots.xdmf", "sample.h5"}) fs::remove(dir_ + "/" + p);
+        for (const char* p : {"results.h5", "timeseries.csv", "snapshots.xdmf", "sample.h5", "timing.csv"})
+          fs::remove(dir_ + "/" + p);
         fs::remove_all(dir_ + "/snapshots");
         fs::remove_all(dir_ + "/checkpoints");
       }
@@ -176,7 +177,7 @@ void TriaxialTest::setup_new() {
   enter_stage("rearrange");
 }
 
-void TriaxialTest::load_state(const CheckpointData& d) {
+void TriaxialTest::load_state(CheckpointData& d) {
   const SimSettings s = sim_settings(d.meta.dt);
   sim_ = std::make_unique<Simulation>(comm_, s);
   Walls w;
@@ -191,7 +192,7 @@ void TriaxialTest::load_state(const CheckpointData& d) {
     sim_->set_dt(dt_fixed > 0 ? dt_fixed
                               : stable_time_step(comm_, sim_->particles(), s.table, cfg_.get_real("integration.dt_safety")));
   }
-  sim_->install_history(d.pairs, d.walls);
+  sim_->install_history(std::move(d.pairs), std::move(d.walls));  // d keeps no copy
   sim_->set_clock(d.meta.step, d.meta.time);
   sim_->set_ke_reference(d.meta.ke_reference);
   series_ = d.series;
@@ -213,6 +214,7 @@ void TriaxialTest::setup_restart(const std::string& path) {
   comm_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
   make_output_folders(false);
+  const std::size_t n_contacts = d.pairs.size();
   load_state(d);
   // rebuild the snapshot index from the files
   if (comm_.is_master() && fs::is_directory(dir_ + "/snapshots")) {
@@ -247,24 +249,25 @@ void TriaxialTest::setup_restart(const std::string& path) {
   if (comm_.is_master() && !opt_.quiet) {
     std::printf("[dem] restart from %s: step %ld, stage %s%s, %ld particles, %zu contacts, written by %s\n",
                 path.c_str(), d.meta.step, d.meta.stage.c_str(), d.meta.stage_done ? " (done)" : "", n_particles_,
-                d.pairs.size(), d.meta.code_version.c_str());
+                n_contacts, d.meta.code_version.c_str());
     std::fflush(stdout);
   }
 }
 
 void TriaxialTest::setup_from_sample(const std::string& path) {
   // every rank reads and checks the file: an error is raised on all of them
-  const CheckpointData d = read_checkpoint(path);
+  CheckpointData d = read_checkpoint(path);
   check_sample(d, path, cfg_);
   prepare_output_folder();
   clear_output_folder();
+  const std::size_t n_contacts = d.pairs.size();
   load_state(d);
   sample_ = path;
   enter_stage("shear");
   if (comm_.is_master() && !opt_.quiet) {
     std::printf("[dem] shearing from the prepared sample %s: step %ld, %ld particles, %zu contacts, dt = %.4g s, "
                 "%d rank(s)\n",
-                path.c_str(), d.meta.step, n_particles_, d.pairs.size(), d.meta.dt, comm_.size());
+                path.c_str(), d.meta.step, n_particles_, n_contacts, d.meta.dt, comm_.size());
     std::fflush(stdout);
   }
 }

@@ -9,6 +9,8 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <numbers>
 
 #include "dem/core/error.hpp"
@@ -121,7 +123,7 @@ void TriaxialTest::observe(Simulation& sim) {
   StatsSettings ss;
   ss.pdf_bins = static_cast<int>(cfg_.get_int("stats.pdf_bins"));
   ss.pdf_max = cfg_.get_real("stats.pdf_max");
-  const MicroStats m = compute_micro_stats(comm_, local_network(sim), sim.walls().box().volume(), ss);
+  const MicroStats m = compute_micro_stats(comm_, sim, sim.walls().box().volume(), ss);
   micro_cols_ = m.columns();
   pdf_fn_ = m.pdf_fn;
   pdf_ft_ = m.pdf_ft;
@@ -331,13 +333,61 @@ void install_halt_signal_handlers() {
 
 int pending_signal() { return g_signal.load(); }
 
+void TriaxialTest::record_timing(const char* how) {
+  const double t = now_s();
+  const long steps = sim_->step_count() - step_segment_;
+  constexpr int kS = static_cast<int>(Stage::kCount);
+  std::vector<double> v(kS + 2);
+  for (int k = 0; k < kS; ++k) v[k] = sim_->timers().get(static_cast<Stage>(k));
+  v[kS] = t - t_segment_;
+  v[kS + 1] = std::max(0.0, v[kS] - sim_->timers().total());  // this rank's time outside the step
+  v = comm_.max(v);  // the slowest rank's time per stage, in all and outside the step
+  sim_->timers().reset();
+  t_segment_ = t;
+  step_segment_ = sim_->step_count();
+  if (!comm_.is_master() || steps <= 0) return;
+  const double wall = v[kS], outside = v[kS + 1];
+  const double rate = wall > 0 ? static_cast<double>(n_particles_) * static_cast<double>(steps) / wall : 0.0;
+  const std::string path = dir_ + "/timing.csv";
+  std::string text;
+  if (fs::exists(path)) {
+    std::ifstream in(path);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  if (text.empty()) {
+    text = "stage,end,step_end,steps,wall_s,particles,ranks,particle_steps_per_s";
+    for (const auto& n : kStageNames) text += ",t_" + std::string(n) + "_s";
+    text += ",t_outside_step_s\n";
+  }
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%s,%s,%ld,%ld,%.3f,%ld,%d,%.4e", stage_name_.c_str(), how, sim_->step_count(), steps,
+                wall, n_particles_, comm_.size(), rate);
+  text += buf;
+  for (int k = 0; k < kS; ++k) {
+    std::snprintf(buf, sizeof buf, ",%.3f", v[k]);
+    text += buf;
+  }
+  std::snprintf(buf, sizeof buf, ",%.3f\n", outside);
+  text += buf;
+  write_file_atomic(path, text);
+  if (!opt_.quiet) {
+    std::printf("[dem] %s (%s): %ld steps in %.1f s, %.3g particle-steps/s on %d rank(s); contacts %.0f %%, walls %.0f "
+                "%%, statistics %.0f %%, outside the step %.0f %% (%s/timing.csv)\n",
+                stage_name_.c_str(), how, steps, wall, rate, comm_.size(), 100 * v[static_cast<int>(Stage::Contacts)] / wall,
+                100 * v[static_cast<int>(Stage::Walls)] / wall, 100 * v[static_cast<int>(Stage::Stats)] / wall,
+                100 * outside / wall, dir_.c_str());
+    std::fflush(stdout);
+  }
+}
+
 int TriaxialTest::run() {
   // a signal that came before this run (between the tests of a calibration) halts it at once: the
   // record is not cleared here
   install_halt_signal_handlers();
   sim_->set_observer([this](Simulation& s) { observe(s); });
-  t_start_ = t_last_progress_ = t_last_ckpt_ = t_last_results_ = now_s();
-  step_at_start_ = sim_->step_count();
+  t_start_ = t_last_progress_ = t_last_ckpt_ = t_last_results_ = t_segment_ = now_s();
+  step_at_start_ = step_segment_ = sim_->step_count();
+  sim_->timers().reset();
   try {
     if (stopped_at_start_) {
       finish_stopped();
@@ -360,6 +410,7 @@ int TriaxialTest::run() {
           progress(true);
           std::printf("\n");
         }
+        record_timing("stage done");
         if (stage_name_ == "rearrange") {
           sim_->set_growth(1.0);
           sim_->zero_velocities();
@@ -390,6 +441,7 @@ int TriaxialTest::run() {
       }
       if (f.checkpoint) write_checkpoint_now();
       if (f.halt) {
+        record_timing("halted");
         write_results("halted at step " + std::to_string(sim_->step_count()) + " (resume with --restart auto)");
         if (comm_.is_master() && !opt_.quiet) {
           std::printf("\n[dem] checkpoint written; halted at step %ld%s\n", sim_->step_count(),

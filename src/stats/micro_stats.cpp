@@ -86,28 +86,34 @@ namespace {
 enum { P1_N, P1_NSS, P1_NRS, P1_NRR, P1_SFN, P1_SFT, P1_NB, P1_NBS, P1_NBR, P1_N0, P1_N1, P1_COUNT };
 }
 
-MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double volume, const StatsSettings& s) {
+/// The statistics over a network source: net.contacts(f) calls f(ContactRecord) for every
+/// contact this rank counts, net.walls(f) f(WallContactRecord) for its wall contacts,
+/// net.particles(f) f(material, particle-particle contacts) for every owned particle. The sums are
+/// exact, so the order of the visits does not matter.
+template <class Net>
+MicroStats micro_stats_of(const Comm& comm, const Net& net, double volume, const StatsSettings& s) {
   MicroStats out;
   out.volume = volume;
   // ---- pass 1: counts and force sums (exact)
   std::vector<FixedSum> p1(P1_COUNT + 9);
-  for (const auto& c : net.contacts) {
+  net.contacts([&](const ContactRecord& c) {
     p1[P1_N].add(1.0);
     p1[c.type == ContactType::SandSand ? P1_NSS : (c.type == ContactType::RubberSand ? P1_NRS : P1_NRR)].add(1.0);
     p1[P1_SFN].add(c.fn);
     p1[P1_SFT].add(c.ft.norm());
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) p1[P1_COUNT + 3 * i + j].add(c.f[i] * c.branch[j]);
-  }
-  for (const auto& w : net.wall_contacts)
+  });
+  net.walls([&](const WallContactRecord& w) {
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) p1[P1_COUNT + 3 * i + j].add(-w.f[i] * w.branch[j]);
-  for (std::size_t a = 0; a < net.particle_material.size(); ++a) {
+  });
+  net.particles([&](Material m, int n_contacts) {
     p1[P1_NB].add(1.0);
-    p1[net.particle_material[a] == Material::Sand ? P1_NBS : P1_NBR].add(1.0);
-    if (net.particle_contacts[a] == 0) p1[P1_N0].add(1.0);
-    if (net.particle_contacts[a] == 1) p1[P1_N1].add(1.0);
-  }
+    p1[m == Material::Sand ? P1_NBS : P1_NBR].add(1.0);
+    if (n_contacts == 0) p1[P1_N0].add(1.0);
+    if (n_contacts == 1) p1[P1_N1].add(1.0);
+  });
   const auto g1 = comm.sum(p1);
   out.Nc = g1[P1_N].value();
   out.Nc_ss = g1[P1_NSS].value();
@@ -151,7 +157,7 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
   enum { S_N, S_NSS, S_NRS, S_NRR, S_COUNT };
   const int off_fab = S_COUNT, off_hn = off_fab + 27, off_ht = off_hn + nb + 1;
   std::vector<FixedSum> p2(off_ht + nb + 1);
-  for (const auto& c : net.contacts) {
+  net.contacts([&](const ContactRecord& c) {
     const bool strong = is_strong(c.fn);
     if (strong) {
       p2[S_N].add(1.0);
@@ -165,7 +171,7 @@ MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double
       }
     if (out.mean_fn > 0) p2[off_hn + bin_of(c.fn / out.mean_fn, dx, nb)].add(1.0);  // bin nb = overflow
     if (out.mean_ft > 0) p2[off_ht + bin_of(c.ft.norm() / out.mean_ft, dx, nb)].add(1.0);
-  }
+  });
   const auto g2 = comm.sum(p2);
   const double ns = g2[S_N].value();
   out.strong_ratio = out.Nc > 0 ? ns / out.Nc : 0.0;
@@ -227,40 +233,107 @@ std::vector<std::pair<std::string, double>> MicroStats::columns() const {
   return c;
 }
 
+namespace {
+
+/// The network of a LocalNetwork (tests, snapshots).
+struct StoredNetwork {
+  const LocalNetwork& n;
+  template <class F> void contacts(F&& f) const { for (const auto& c : n.contacts) f(c); }
+  template <class F> void walls(F&& f) const { for (const auto& w : n.wall_contacts) f(w); }
+  template <class F> void particles(F&& f) const {
+    for (std::size_t a = 0; a < n.particle_material.size(); ++a) f(n.particle_material[a], n.particle_contacts[a]);
+  }
+};
+
+/// The network read from the simulation's lists as it is visited: no copy of the contacts (the
+/// statistics run at every output step).
+class LiveNetwork {
+ public:
+  explicit LiveNetwork(const Simulation& sim)
+      : ps_(sim.particles()), pl_(sim.pairs()), wl_(sim.wall_contacts()), walls_(sim.walls()), nown_(ps_.n_owned()) {
+    pl_.require_results("the contact statistics");
+    counts_.assign(nown_, 0);
+    for (std::size_t k = 0; k < pl_.size(); ++k) {
+      if (!pl_.active[k]) continue;
+      if (static_cast<std::size_t>(pl_.i[k]) < nown_) ++counts_[pl_.i[k]];
+      if (static_cast<std::size_t>(pl_.j[k]) < nown_) ++counts_[pl_.j[k]];
+    }
+  }
+  /// Pair k as the statistics see it, or false when this rank does not count it (inactive, or
+  /// its lower id is a ghost: counted by its owner).
+  bool record(std::size_t k, ContactRecord& c) const {
+    const std::int32_t a = pl_.i[k], b = pl_.j[k];
+    if (!pl_.active[k] || static_cast<std::size_t>(a) >= nown_) return false;
+    c.lo = ps_.id[a];
+    c.hi = ps_.id[b];
+    c.type = pair_type(ps_.mat[a], ps_.mat[b]);
+    c.branch = ps_.x[b] - ps_.x[a];
+    c.n = c.branch.normalized();
+    c.fn = pl_.Fn[k];
+    c.ft = pl_.hist[k].Fs;
+    c.f = pl_.F[k];
+    return true;
+  }
+  bool wall_record(std::size_t k, WallContactRecord& w) const {
+    if (!wl_.active[k]) return false;
+    const int a = wl_.p[k], wk = wl_.wall[k];
+    const Vec3 n = Walls::normal(wk);
+    const double gap = n[wk / 2] * (ps_.x[a][wk / 2] - walls_.pos[wk]);
+    const double g = ps_.radius[a] - gap;
+    w = {wl_.F[k], -(ps_.radius[a] - 0.5 * g) * n};
+    return true;
+  }
+  template <class F> void contacts(F&& f) const {
+    ContactRecord c;
+    for (std::size_t k = 0; k < pl_.size(); ++k)
+      if (record(k, c)) f(c);
+  }
+  template <class F> void walls(F&& f) const {
+    WallContactRecord w;
+    for (std::size_t k = 0; k < wl_.size(); ++k)
+      if (wall_record(k, w)) f(w);
+  }
+  template <class F> void particles(F&& f) const {
+    for (std::size_t a = 0; a < nown_; ++a) f(ps_.mat[a], counts_[a]);
+  }
+  const std::vector<int>& counts() const { return counts_; }
+  std::size_t n_pairs() const { return pl_.size(); }
+  std::size_t n_walls() const { return wl_.size(); }
+
+ private:
+  const ParticleStore& ps_;
+  const PairList& pl_;
+  const WallContactList& wl_;
+  const Walls& walls_;
+  std::size_t nown_;
+  std::vector<int> counts_;
+};
+
+}  // namespace
+
+MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double volume, const StatsSettings& s) {
+  return micro_stats_of(comm, StoredNetwork{net}, volume, s);
+}
+
+MicroStats compute_micro_stats(const Comm& comm, const Simulation& sim, double volume, const StatsSettings& s) {
+  return micro_stats_of(comm, LiveNetwork(sim), volume, s);
+}
+
 LocalNetwork local_network(const Simulation& sim) {
+  const LiveNetwork live(sim);
   LocalNetwork net;
   const auto& ps = sim.particles();
-  const auto& pl = sim.pairs();
-  const std::size_t nown = ps.n_owned();
-  pl.require_results("local_network");
-  net.particle_material.assign(ps.mat.begin(), ps.mat.begin() + static_cast<long>(nown));
-  net.particle_contacts.assign(nown, 0);
-  for (std::size_t k = 0; k < pl.size(); ++k) {
-    if (!pl.active[k]) continue;
-    const std::int32_t a = pl.i[k], b = pl.j[k];
-    if (static_cast<std::size_t>(a) < nown) ++net.particle_contacts[a];
-    if (static_cast<std::size_t>(b) < nown) ++net.particle_contacts[b];
-    if (static_cast<std::size_t>(a) >= nown) continue;  // counted by the owner of the lower id
-    ContactRecord c;
-    c.lo = ps.id[a];
-    c.hi = ps.id[b];
-    c.type = pair_type(ps.mat[a], ps.mat[b]);
-    c.branch = ps.x[b] - ps.x[a];
-    c.n = c.branch.normalized();
-    c.fn = pl.Fn[k];
-    c.ft = pl.hist[k].Fs;
-    c.f = pl.F[k];
-    net.contacts.push_back(c);
-  }
-  const auto& wl = sim.wall_contacts();
-  for (std::size_t k = 0; k < wl.size(); ++k) {
-    if (!wl.active[k]) continue;
-    const int a = wl.p[k], wk = wl.wall[k];
-    const Vec3 n = Walls::normal(wk);
-    const double gap = n[wk / 2] * (ps.x[a][wk / 2] - sim.walls().pos[wk]);
-    const double g = ps.radius[a] - gap;
-    net.wall_contacts.push_back({wl.F[k], -(ps.radius[a] - 0.5 * g) * n});
-  }
+  net.particle_material.assign(ps.mat.begin(), ps.mat.begin() + static_cast<long>(ps.n_owned()));
+  net.particle_contacts = live.counts();
+  std::size_t n = 0, nw = 0;  // exact sizes: no growth copies of the largest array
+  ContactRecord c;
+  WallContactRecord w;
+  for (std::size_t k = 0; k < live.n_pairs(); ++k) n += live.record(k, c);
+  for (std::size_t k = 0; k < live.n_walls(); ++k) nw += live.wall_record(k, w);
+  net.contacts.reserve(n);
+  net.wall_contacts.reserve(nw);
+  live.contacts([&](const ContactRecord& r) { net.contacts.push_back(r); });
+  live.walls([&](const WallContactRecord& r) { net.wall_contacts.push_back(r); });
   return net;
 }
 

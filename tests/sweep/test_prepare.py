@@ -21,6 +21,7 @@ usage: test_prepare.py --repo REPO --dem BIN --work DIR
 import argparse
 import csv
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -123,6 +124,19 @@ def main():
     r = sh([py, sweep_py, "status", par])
     check("2 complete (of 2)" in r.stdout and key in r.stdout, f"status lists the tests and the preparation "
           f"({r.stdout.strip().splitlines()[-1]})")
+    # the sweep's run table: one preparation row and one row per test; the busy time is the union of
+    # the intervals (two tests at once: less than the sum of their walls)
+    table = os.path.join(a.work, "par_runs.csv")
+    r = sh([py, sweep_py, "runs", par, "--out", table, "--cores", "2", "64"])
+    rows = list(csv.DictReader(open(table))) if os.path.exists(table) else []
+    kinds = sorted(x["kind"] for x in rows)
+    check(r.returncode == 0 and kinds == ["preparation", "test", "test"], f"runs: the table holds the preparation "
+          f"and both tests ({kinds})")
+    m = re.search(r"busy wall time \(union of the runs' intervals\): (\d+) s", r.stdout)
+    total = sum(float(x["wall_seconds"]) for x in rows)
+    check(m is not None and 0 < float(m.group(1)) <= total + 2, f"runs: busy time {m.group(1) if m else '?'} s "
+          f"<= the summed walls {total:.0f} s")
+    check("projection on 64 cores" in r.stdout, "runs: projection printed")
 
     # 5. a preparation that fails, and one that is missing
     r = sh([py, sweep_py, "expand", spec, bad, "--dem", a.dem, "--set", "isotropic.max_steps=10"])

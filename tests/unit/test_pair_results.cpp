@@ -23,7 +23,18 @@ struct Outcome {
   long observe_calls = 0;
   bool current_at_end = false;
   bool reader_threw_at_end = false;
+  bool live_reader_threw_at_end = false;
+  long live_differs = 0;  ///< observe steps where the statistics read live differ from those of the copied network
 };
+
+/// Every statistic and both PDFs as one vector of doubles.
+std::vector<double> flat(const MicroStats& m) {
+  std::vector<double> v;
+  for (const auto& [name, x] : m.columns()) v.push_back(x);
+  v.insert(v.end(), m.pdf_fn.begin(), m.pdf_fn.end());
+  v.insert(v.end(), m.pdf_ft.begin(), m.pdf_ft.end());
+  return v;
+}
 
 Outcome simulate(bool store_always, SimdLevel level) {
   const SampleSpec spec = test::sample_spec(Vec3(12e-3, 8e-3, 8e-3), 0.2, 0.40, 5);
@@ -40,6 +51,10 @@ Outcome simulate(bool store_always, SimdLevel level) {
   sim.set_observer([&](Simulation& sm) {
     ++r.observe_calls;
     const LocalNetwork net = local_network(sm);  // throws if the results were not stored this step
+    const std::vector<double> stored = flat(compute_micro_stats(Comm::self(), net, 1e-6, StatsSettings{}));
+    const std::vector<double> live = flat(compute_micro_stats(Comm::self(), sm, 1e-6, StatsSettings{}));
+    if (stored.size() != live.size() || std::memcmp(stored.data(), live.data(), live.size() * sizeof(double)) != 0)
+      ++r.live_differs;
     for (const auto& c : net.contacts) {
       r.observed.push_back(c.fn);
       r.observed.insert(r.observed.end(), c.f.data(), c.f.data() + 3);
@@ -63,6 +78,11 @@ Outcome simulate(bool store_always, SimdLevel level) {
     (void)local_network(sim);
   } catch (const std::logic_error&) {
     r.reader_threw_at_end = true;
+  }
+  try {
+    (void)compute_micro_stats(Comm::self(), sim, 1e-6, StatsSettings{});
+  } catch (const std::logic_error&) {
+    r.live_reader_threw_at_end = true;
   }
   set_simd_level(SimdLevel::Avx512vl);
   return r;
@@ -92,5 +112,9 @@ TEST(PairResults, StoredOnlyOnReadingStepsWithTheSameDynamicsAndTheSameObservati
     EXPECT_FALSE(always.reader_threw_at_end);
     EXPECT_FALSE(lazy.current_at_end);
     EXPECT_TRUE(lazy.reader_threw_at_end) << "a reader after a non-storing step must not get stale forces";
+    EXPECT_TRUE(lazy.live_reader_threw_at_end) << "the live statistics after a non-storing step read stale forces";
+    EXPECT_FALSE(always.live_reader_threw_at_end);
+    EXPECT_EQ(always.live_differs, 0) << "statistics read live differ from those of the copied network";
+    EXPECT_EQ(lazy.live_differs, 0);
   }
 }

@@ -69,7 +69,8 @@ void build_pair_list(const ParticleStore& ps, double skin, PairList& out, Neighb
 void build_pair_list_brute(const ParticleStore& ps, double skin, PairList& out);
 
 /// Reorder the pairs by (id[i], id[j]) (counting sort on the id rank of i, then by j), and fill
-/// their contact types.
+/// their contact types. For a freshly built list: hist and active are reset, not reordered (the
+/// rebuild attaches the history after the sort).
 void sort_pairs_by_id(const ParticleStore& ps, PairList& pairs);
 
 /// Particle-wall candidates: owned particles within R + skin of a wall at the rebuild, ordered by

@@ -55,7 +55,7 @@ class Comm {
   }
   void bcast_string(std::string& s, int root = 0) const;
   /// Gather variable-size byte buffers to root (result empty elsewhere), in rank order.
-  std::vector<std::vector<char>> gather_bytes(const std::vector<char>& mine, int root = 0) const;
+  std::vector<std::vector<char>> gather_bytes(std::vector<char> mine, int root = 0) const;
   std::vector<long> allgather(long x) const;
   /// Personalised exchange with a symmetric set of peers: send[k] goes to peers[k]; returns what
   /// each peer sent, in the same order. Sizes are exchanged first.

@@ -106,7 +106,7 @@ class Simulation {
   void initialize(const std::vector<InitialParticle>& all, const Walls& walls, double growth = 1.0);
   /// Contact histories to install at the next rebuild (restart). Entries not involving an owned
   /// particle are ignored.
-  void install_history(const std::vector<PairHistoryEntry>& pairs, const std::vector<WallHistoryEntry>& walls);
+  void install_history(std::vector<PairHistoryEntry> pairs, std::vector<WallHistoryEntry> walls);
 
   /// One time step.
   void step(Controller& ctrl);

@@ -89,19 +89,25 @@ class TriaxialTest {
   /// when `clear`); a failure is an InputError on every rank.
   void make_output_folders(bool clear);
   SimSettings sim_settings(double dt) const;
-  void load_state(const CheckpointData& d);
+  void load_state(CheckpointData& d);  ///< moves the contact history out of d
   void setup_new();
   void setup_restart(const std::string& path);
   void setup_from_sample(const std::string& path);
   void finish_stopped();
   void enter_stage(const std::string& name);
   void apply_stage_contacts();
+
   void observe(Simulation& sim);
   void record_row();
   void write_results(const std::string& status);
   void write_checkpoint_now(bool stage_done = false);
   void inject_fault();
   void progress(bool force);
+  /// Collective. Ends a timing segment (a stage's end, a halt, the end of the run): appends one row
+  /// to <output.dir>/timing.csv (stage, steps, wall seconds, particle-steps/s, ranks, the step's
+  /// stage timers as the slowest rank's, and the time outside the step: results, checkpoints,
+  /// statistics output) and prints it; the next segment starts now.
+  void record_timing(const char* how);
 
   Comm comm_;
   Config cfg_;
@@ -123,6 +129,8 @@ class TriaxialTest {
   // progress / checkpoint timing (rank 0)
   double t_start_ = 0, t_stage_start_ = 0, t_last_progress_ = 0, t_last_ckpt_ = 0, t_last_results_ = 0;
   long step_at_start_ = 0;
+  double t_segment_ = 0;  ///< start of the current timing segment (every rank)
+  long step_segment_ = 0;
   std::string last_ckpt_;
   std::string sample_;             ///< the prepared sample this run sheared from ("": none)
   bool stopped_at_start_ = false;  ///< restarted from the finished stage that stop_after names

@@ -87,6 +87,10 @@ struct MicroStats {
 /// The pure statistics: from every rank's local network (collective over comm), result on all
 /// ranks. `volume` is the sample volume for the stress [m^3].
 MicroStats compute_micro_stats(const Comm& comm, const LocalNetwork& net, double volume, const StatsSettings& s);
+/// The same statistics read from the simulation's contact lists as they are visited, with no copy
+/// of the network (after a contact-kernel call that stored the per-pair results). Equal, bit for
+/// bit, to compute_micro_stats(comm, local_network(sim), ...).
+MicroStats compute_micro_stats(const Comm& comm, const Simulation& sim, double volume, const StatsSettings& s);
 
 /// Extract this rank's network from a simulation (after the contact kernel of a step).
 LocalNetwork local_network(const Simulation& sim);
