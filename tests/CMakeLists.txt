@@ -104,6 +104,11 @@ add_test(NAME regression_figures
           --work ${CMAKE_CURRENT_BINARY_DIR}/regression_figures)
 set_tests_properties(regression_figures PROPERTIES LABELS "regression" PROCESSORS 2
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+# regression/: tools/scorecard_compare.py (the size table of the full-size campaign) on the committed scorecard
+add_test(NAME regression_scorecard_compare
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_compare.py
+          --repo ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/regression_scorecard_compare)
+set_tests_properties(regression_scorecard_compare PROPERTIES LABELS "regression")
 add_subdirectory(peer)
 
 # viewer/: ParaView reads and draws a snapshot of a tiny run (issue 27 item 5, docs/viewing.md):

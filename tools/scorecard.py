@@ -418,7 +418,7 @@ def card(D, P, S):
       f"{', '.join(bad_pk) if bad_pk else 'none'}")
     P(f"- sigma3 off by more than 5 % somewhere while shearing (values at 15 % affected): "
       f"{', '.join(bad_mx) if bad_mx else 'none'}")
-    S["QC"] = (f"{len(bad_pk)} of {len(D.sel())} tests with |sigma3 dev| > 2 % at the peak, "
+    S["QC"] = (f"{len(bad_pk)} of {len(D.sel())} tests with abs(sigma3 dev) > 2 % at the peak, "
                f"{len(bad_mx)} with > 5 % while shearing")
     walls = [fl(r["wall_seconds"]) for r in D.all]
     P(f"\nwall time per test (all sigma3): mean {fmt(np.mean(walls))} s, min {fmt(min(walls))}, max {fmt(max(walls))} "

@@ -12,18 +12,7 @@
 namespace dem {
 
 namespace {
-// Layout of the per-step reduction buffer (ONE reduce per step, issue 3 item 4).
-constexpr int kWallSums = kNumWalls * 5;                    // force xyz, kn, contacts
-constexpr int kMeasureSums = 5 + 2 * kOverlapClasses;       // unbalanced, n, contact force, n, ke, overlaps
-constexpr int kNSums = kWallSums + kMeasureSums;
-constexpr int kNMax = 5;                                    // max disp, max overlap, max speed, measured, fault flag
-
-struct Broadcast {
-  double vel[kNumWalls];
-  std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt, fault;
-  std::uint8_t ctrl_error;  ///< the controller threw on rank 0: its message follows (one more bcast)
-};
-
+constexpr int kNMax = SyncData::kMaxes + 2;  // + measured, fault flag
 Box grid_region(const Box& walls, double reach) {
   Box r = walls;
   const Vec3 m = walls.size() * 0.05 + Vec3::Constant(reach);
@@ -36,6 +25,13 @@ bool inside(const Box& inner, const Box& outer) {
   return (inner.lo.array() >= outer.lo.array()).all() && (inner.hi.array() <= outer.hi.array()).all();
 }
 }  // namespace
+
+/// What rank 0 decides for the next step (ONE broadcast per step).
+struct Simulation::Broadcast {
+  double vel[kNumWalls];
+  std::uint8_t rebuild, measure, observe, stop, checkpoint, snapshot, halt, fault;
+  std::uint8_t ctrl_error;  ///< the controller threw on rank 0: its message follows (one more bcast)
+};
 
 Simulation::Simulation(const Comm& comm, const SimSettings& s) : comm_(comm), s_(s), domain_(comm, s.decomposition) {}
 
@@ -194,23 +190,46 @@ void Simulation::measure(SyncData& d) const {
 }
 
 void Simulation::step(Controller& ctrl) {
+  rebuild_or_forward();
+  // A NumericalError of a local stage (a NaN reaching a FixedSum, coincident centres) is held
+  // and diagnosed collectively (at the health stage or at the end of the step), so that no rank
+  // is left waiting.
+  local_fault_.clear();
+  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
+  // (whose sums would throw on a NaN on one rank only)
+  const bool health_now =
+      (s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe;
+  // the per-pair results are written only when this step reads them (measure, observe, health)
+  contacts(s_.store_pair_results || health_now);
+  if (health_now) {
+    StageTimers::Scope t(timers_, Stage::Stats);
+    check_health(true);
+  }
+  SyncData d;
+  try {
+    if (flags_.measure) {
+      StageTimers::Scope t(timers_, Stage::Stats);
+      measure(d);
+    }
+  } catch (const NumericalError& e) {
+    local_fault_ = e.what();
+  }
+  if (flags_.observe && observer_) observe();
+  integrate(d);
+  StageTimers::Scope t(timers_, Stage::Comm);
+  move_walls(sync_walls(ctrl, d));
+}
+
+void Simulation::rebuild_or_forward() {
   if (rebuild_pending_) {
     rebuild();
   } else {
     StageTimers::Scope t(timers_, Stage::Ghosts);
     domain_.forward(ps_);
   }
-  // A NumericalError of a local stage (a NaN reaching a FixedSum, coincident centres) is held
-  // and diagnosed collectively (at the health stage or at the end of the step), so that no rank
-  // is left waiting.
-  local_fault_.clear();
-  SyncData d;
-  // health stage (issue 9): every faults.check_every steps and before every measure/observe step
-  // (whose sums would throw on a NaN on one rank only)
-  const bool health_now =
-      (s_.health.check_every > 0 && step_ % s_.health.check_every == 0) || flags_.measure || flags_.observe;
-  // the per-pair results are written only when this step reads them (measure, observe, health)
-  const bool store_results = s_.store_pair_results || health_now;
+}
+
+void Simulation::contacts(bool store_results) {
   try {
     {
       StageTimers::Scope t(timers_, Stage::Contacts);
@@ -224,75 +243,51 @@ void Simulation::step(Controller& ctrl) {
   } catch (const NumericalError& e) {
     local_fault_ = e.what();
   }
-  if (health_now) {
-    StageTimers::Scope t(timers_, Stage::Stats);
-    check_health(true);
-  }
-  try {
-    if (flags_.measure) {
-      StageTimers::Scope t(timers_, Stage::Stats);
-      measure(d);
-    }
-  } catch (const NumericalError& e) {
-    local_fault_ = e.what();
-  }
-  if (flags_.observe && observer_) {
-    StageTimers::Scope t(timers_, Stage::Stats);
-    // the observer is collective: agree first that no rank holds a fault
-    if (comm_.max(local_fault_.empty() ? 0.0 : 1.0) > 0) check_health(false);
-    observer_(*this);
-  }
-  {
-    StageTimers::Scope t(timers_, Stage::Integrate);
-    damp_and_integrate(ps_, s_.local_damping, s_.dt);
-    d.max_disp = max_displacement(ps_);
-  }
-  // ---- wall sync: ONE reduce to rank 0, the controller there, ONE broadcast
-  StageTimers::Scope tc(timers_, Stage::Comm);
-  std::array<FixedSum, kNSums> sums{};
-  int q = 0;
-  for (int w = 0; w < kNumWalls; ++w) {
-    for (int c = 0; c < 3; ++c) sums[q++] = wall_sums_.force[w][c];
-    sums[q++] = wall_sums_.kn[w];
-    sums[q++] = wall_sums_.contacts[w];
-  }
-  sums[q++] = d.sum_unbalanced;
-  sums[q++] = d.n_particles;
-  sums[q++] = d.sum_contact_force;
-  sums[q++] = d.n_contacts;
-  sums[q++] = d.kinetic_energy;
-  for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_big_overlap[t];
-  for (int t = 0; t < kOverlapClasses; ++t) sums[q++] = d.n_by_type[t];
-  double maxes[kNMax] = {d.max_disp, d.max_overlap_frac, d.max_speed, d.measured ? 1.0 : 0.0,
-                         local_fault_.empty() ? 0.0 : 1.0};
-  comm_.reduce_sync(sums.data(), kNSums, maxes, kNMax, 0);
+}
 
+void Simulation::observe() {
+  StageTimers::Scope t(timers_, Stage::Stats);
+  // the observer is collective: agree first that no rank holds a fault
+  if (comm_.max(local_fault_.empty() ? 0.0 : 1.0) > 0) check_health(false);
+  observer_(*this);
+}
+
+void Simulation::integrate(SyncData& d) {
+  StageTimers::Scope t(timers_, Stage::Integrate);
+  damp_and_integrate(ps_, s_.local_damping, s_.dt);
+  d.max_disp = max_displacement(ps_);
+}
+
+Simulation::Broadcast Simulation::sync_walls(Controller& ctrl, SyncData& d) {
+  // ONE reduce to rank 0 (the sums of SyncData::for_each_sum, exact; its maxima), the controller
+  // there, ONE broadcast
+  d.walls = wall_sums_;
+  std::array<FixedSum, SyncData::kSums> sums{};
+  double maxes[kNMax];
+  {
+    int q = 0;
+    SyncData::for_each_sum(d, [&](const FixedSum& x) { sums[q++] = x; });
+    q = 0;
+    SyncData::for_each_max(d, [&](const double& x) { maxes[q++] = x; });
+    maxes[q++] = d.measured ? 1.0 : 0.0;
+    maxes[q++] = local_fault_.empty() ? 0.0 : 1.0;
+  }
+  comm_.reduce_sync(sums.data(), SyncData::kSums, maxes, kNMax, 0);
   Broadcast b{};
   std::string err;
   if (comm_.is_master()) {
     SyncData r;
+    int q = 0;
+    SyncData::for_each_sum(r, [&](FixedSum& x) { x = sums[q++]; });
     q = 0;
-    for (int w = 0; w < kNumWalls; ++w) {
-      for (int c = 0; c < 3; ++c) r.walls.force[w][c] = sums[q++];
-      r.walls.kn[w] = sums[q++];
-      r.walls.contacts[w] = sums[q++];
-    }
-    r.sum_unbalanced = sums[q++];
-    r.n_particles = sums[q++];
-    r.sum_contact_force = sums[q++];
-    r.n_contacts = sums[q++];
-    r.kinetic_energy = sums[q++];
-    for (int t = 0; t < kOverlapClasses; ++t) r.n_big_overlap[t] = sums[q++];
-    for (int t = 0; t < kOverlapClasses; ++t) r.n_by_type[t] = sums[q++];
-    r.max_disp = maxes[0];
-    r.max_overlap_frac = maxes[1];
-    r.max_speed = maxes[2];
-    r.measured = maxes[3] > 0;
+    SyncData::for_each_max(r, [&](double& x) { x = maxes[q++]; });
+    r.measured = maxes[q++] > 0;
+    const bool fault = maxes[q++] > 0;
     last_sync_ = r;
     std::array<double, kNumWalls> vel = walls_.vel;
     StepFlags f;
     try {
-      if (maxes[4] == 0) ctrl.control(r, walls_, step_, s_.dt, vel, f);
+      if (!fault) ctrl.control(r, walls_, step_, s_.dt, vel, f);
     } catch (const std::exception& e) {
       err = e.what();
     }
@@ -308,7 +303,7 @@ void Simulation::step(Controller& ctrl) {
     b.checkpoint = f.checkpoint;
     b.snapshot = f.snapshot;
     b.halt = f.halt;
-    b.fault = maxes[4] > 0 ? 1 : 0;
+    b.fault = fault ? 1 : 0;
     b.ctrl_error = err.empty() ? 0 : 1;
   }
   // one broadcast per step; the controller's message (rare) only when there is one
@@ -319,6 +314,10 @@ void Simulation::step(Controller& ctrl) {
                      " s): " + err);
   }
   if (b.fault) check_health(false);  // a rank holds a kernel error: diagnose (throws on every rank)
+  return b;
+}
+
+void Simulation::move_walls(const Broadcast& b) {
   for (int k = 0; k < kNumWalls; ++k) walls_.vel[k] = b.vel[k];
   walls_.move(s_.dt);
   ++step_;

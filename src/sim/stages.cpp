@@ -40,7 +40,24 @@ Vec3 StageController::strains(const Walls& w) const {
 RearrangeStage::RearrangeStage(long start, long growth, long relax, Cadence c, double unbalanced_tol)
     : start_(start), growth_(growth), relax_(relax), c_(c), unb_tol_(unbalanced_tol) {}
 
-double RearrangeStage::growth_at(long step, double f0) const {
+const StageInfo& stage_info(const std::string& name) {
+  for (const auto& s : kStageOrder)
+    if (name == s.name) return s;
+  throw InputError("unknown stage '" + name + "' (the stages: rearrange, isotropic, shear)");
+}
+
+std::string stage_after(const std::string& name) {
+  const StageInfo& s = stage_info(name);
+  const auto k = static_cast<std::size_t>(&s - kStageOrder.data());
+  return k + 1 < kStageOrder.size() ? kStageOrder[k + 1].name : "";
+}
+
+void RearrangeStage::on_done(Simulation& sim) const {
+  sim.set_growth(1.0);
+  sim.zero_velocities();
+}
+
+std::optional<double> RearrangeStage::growth_at(long step, double f0) const {
   const double s = std::min(1.0, static_cast<double>(step - start_) / static_cast<double>(growth_));
   return f0 + (1.0 - f0) * s;
 }

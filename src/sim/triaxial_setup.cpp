@@ -34,9 +34,9 @@ double solid_volume(const std::vector<Simulation::InitialParticle>& parts) {
 
 /// The stage that follows a finished one.
 std::string next_stage(const std::string& stage) {
-  if (stage == "rearrange") return "isotropic";
-  if (stage == "isotropic") return "shear";
-  throw InputError("checkpoint: the '" + stage + "' stage is marked done, but no stage follows it");
+  const std::string n = stage_after(stage);
+  if (n.empty()) throw InputError("checkpoint: the '" + stage + "' stage is marked done, but no stage follows it");
+  return n;
 }
 
 }  // namespace

@@ -132,7 +132,7 @@ void TriaxialTest::observe(Simulation& sim) {
     std::string label = "snapshot";
     double eps1 = 0;
     if (comm_.is_master()) {
-      if (auto* sh = dynamic_cast<ShearStage*>(stage_.get())) label = sh->snapshot_label();
+      label = stage_->snapshot_label();
       eps1 = stage_->strains(sim.walls())[0];
     }
     comm_.bcast_string(label);
@@ -163,7 +163,7 @@ void TriaxialTest::record_row() {
   const double g = sim_->growth();
   const double Vs = solid_volume_full_ * g * g * g;
   const double n = 1.0 - Vs / V;
-  const double stage_code = stage_name_ == "rearrange" ? 2 : (stage_name_ == "isotropic" ? 3 : 4);
+  const double stage_code = stage_info(stage_name_).series_code;
   TimeSeries::Row row = {{"step", static_cast<double>(sim_->step_count())},
                          {"time", sim_->time()},
                          {"stage", stage_code},
@@ -397,8 +397,7 @@ int TriaxialTest::run() {
     while (true) {
       RunControl ctrl(*stage_, cfg_.get_int("checkpoint.interval_steps"), cfg_.get_real("checkpoint.interval_minutes"),
                       opt_.halt_after_steps, t_last_ckpt_);
-      if (auto* r = dynamic_cast<RearrangeStage*>(stage_.get()))
-        sim_->set_growth(r->growth_at(sim_->step_count(), placement_));
+      if (const auto g = stage_->growth_at(sim_->step_count(), placement_)) sim_->set_growth(*g);
       if (!opt_.inject_fault.empty() && sim_->step_count() == opt_.inject_step) inject_fault();
       const bool observing = sim_->flags().observe;
       have_micro_ = false;
@@ -411,32 +410,23 @@ int TriaxialTest::run() {
           std::printf("\n");
         }
         record_timing("stage done");
-        if (stage_name_ == "rearrange") {
-          sim_->set_growth(1.0);
-          sim_->zero_velocities();
-          if (opt_.stop_after == "rearrange") {
-            finish_stopped();
-            return 0;
-          }
-          enter_stage("isotropic");
-        } else if (stage_name_ == "isotropic") {
-          if (comm_.is_master() && !opt_.quiet && series_.rows() > 0) {
-            const double n = series_.column("porosity").back();
-            std::printf("[dem] isotropic compression done at step %ld: porosity %.4f, void ratio %.4f, "
-                        "stresses %.2f / %.2f / %.2f kPa, unbalanced ratio %.2e\n",
-                        sim_->step_count(), n, n / (1 - n), series_.column("sigma1").back() / 1e3,
-                        series_.column("sigma2").back() / 1e3, series_.column("sigma3").back() / 1e3,
-                        series_.column("unbalanced_ratio").back());
-            std::fflush(stdout);
-          }
-          if (opt_.stop_after == "isotropic") {
-            finish_stopped();
-            return 0;
-          }
-          enter_stage("shear");
-        } else {
-          break;
+        stage_->on_done(*sim_);
+        if (stage_name_ == "isotropic" && comm_.is_master() && !opt_.quiet && series_.rows() > 0) {
+          const double n = series_.column("porosity").back();
+          std::printf("[dem] isotropic compression done at step %ld: porosity %.4f, void ratio %.4f, "
+                      "stresses %.2f / %.2f / %.2f kPa, unbalanced ratio %.2e\n",
+                      sim_->step_count(), n, n / (1 - n), series_.column("sigma1").back() / 1e3,
+                      series_.column("sigma2").back() / 1e3, series_.column("sigma3").back() / 1e3,
+                      series_.column("unbalanced_ratio").back());
+          std::fflush(stdout);
         }
+        if (opt_.stop_after == stage_name_) {
+          finish_stopped();
+          return 0;
+        }
+        const std::string next = stage_after(stage_name_);
+        if (next.empty()) break;  // the last stage: the test is complete
+        enter_stage(next);
         write_results("running");
       }
       if (f.checkpoint) write_checkpoint_now();

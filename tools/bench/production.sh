@@ -74,46 +74,4 @@ EOF
 done
 echo "load_after = $(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/machine.txt"
 
-python3 - "$OUT" "$RANKS" <<'EOF'
-import csv, glob, os, re, statistics, sys
-out, ranks = sys.argv[1], [int(x) for x in sys.argv[2].split()]
-def kv(path):
-    return dict(re.findall(r"^(\w+) = (\S+)$", open(path).read(), re.M))
-lines = ["# Production against kernel: full-size shearing stage", "",
-         open(os.path.join(out, "machine.txt")).read().strip().replace("\n", "  \n"), "",
-         "| ranks | particles | dem_triaxial shearing [particle-steps/s] | dem_bench, same sample [particle-steps/s] | "
-         "production / kernel | peak RSS, largest process: production / kernel [kB per particle] |",
-         "|---|---|---|---|---|---|"]
-rows = []
-for np_ in ranks:
-    prod, bench, prss, brss, n = [], [], [], [], 0
-    for log in sorted(glob.glob(os.path.join(out, f"production_np{np_}_r*.log"))):
-        d = log[:-4]
-        t = [r for r in csv.DictReader(open(d + "/timing.csv")) if r["stage"] == "shear"][-1]
-        prod.append(float(t["particle_steps_per_s"]))
-        n = int(t["particles"])
-        m = re.search(r"max_rss_kib = (\d+)", open(log).read())
-        if m:
-            prss.append(int(m.group(1)))
-        b = log.replace("production_", "bench_").replace(".log", ".out")
-        k = kv(b)
-        bench.append(float(k["particle_steps_per_s"]))
-        brss.append(int(k["rss_max_rank_kib"]))
-    if not prod:
-        continue
-    p, b = statistics.median(prod), statistics.median(bench)
-    kb = lambda x: max(x) * 1024 / n / 1000 if x else float("nan")
-    lines.append(f"| {np_} | {n} | {p:.3e} | {b:.3e} | {p / b:.3f} | {kb(prss):.2f} / {kb(brss):.2f} |")
-    rows.append({"ranks": np_, "particles": n, "production": p, "kernel": b, "ratio": p / b,
-                 "production_kB_per_particle": kb(prss), "kernel_kB_per_particle": kb(brss),
-                 "repeats": len(prod)})
-lines += ["", "Medians over the repeats. Peak RSS: the largest process (a 2-rank run holds about half the "
-          "particles on each rank). The production rate is the shearing stage's own (timing.csv: wall time "
-          "of the stage, with its statistics, time series, snapshots and servo reductions)."]
-open(os.path.join(out, "summary.md"), "w").write("\n".join(lines) + "\n")
-with open(os.path.join(out, "summary.csv"), "w", newline="") as f:
-    w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-    w.writeheader()
-    w.writerows(rows)
-print("\n".join(lines))
-EOF
+python3 "$ROOT/tools/bench/production_summary.py" "$OUT"

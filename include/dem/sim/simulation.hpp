@@ -1,10 +1,9 @@
 #pragma once
 /// The Simulation owns the parts and advances them. step() reads as the list of named stages of
-/// one time step (ARCHITECTURE principle 2):
+/// one time step (ARCHITECTURE principle 2), each a private member:
 ///
-///   rebuild_or_forward → pair_contacts → wall_contacts → [check_health] → [measure] → [observe]
-///   → damp_and_integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast)
-///   → move_walls
+///   rebuild_or_forward → contacts (pairs, then walls) → [check_health] → [measure] → [observe]
+///   → integrate → sync_walls (ONE reduce → rank-0 controller → ONE broadcast) → move_walls
 ///
 /// What a test stage does (servo, constant-rate platens, stop criteria, output schedule) lives in
 /// a Controller that runs on rank 0 only and sees the reduced, partition-independent sums.
@@ -43,6 +42,28 @@ struct SyncData {
   std::array<FixedSum, kOverlapClasses> n_by_type{};      ///< contacts per type
   double max_overlap_frac = 0;  ///< largest overlap / smaller radius
   double max_speed = 0;         ///< largest particle speed [m/s]
+
+  /// Every exact sum, in the one fixed order of the step's reduction (packing and unpacking
+  /// both walk this list, so they cannot disagree).
+  template <class S, class F>
+  static void for_each_sum(S& d, F&& f) {
+    for (int w = 0; w < kNumWalls; ++w) {
+      for (int c = 0; c < 3; ++c) f(d.walls.force[w][c]);
+      f(d.walls.kn[w]);
+      f(d.walls.contacts[w]);
+    }
+    for (auto* x : {&d.sum_unbalanced, &d.n_particles, &d.sum_contact_force, &d.n_contacts, &d.kinetic_energy}) f(*x);
+    for (auto& x : d.n_big_overlap) f(x);
+    for (auto& x : d.n_by_type) f(x);
+  }
+  /// Every value reduced by max, in the same sense.
+  template <class S, class F>
+  static void for_each_max(S& d, F&& f) {
+    for (auto* x : {&d.max_disp, &d.max_overlap_frac, &d.max_speed}) f(*x);
+  }
+  static constexpr int kSums = kNumWalls * 5 + 5 + 2 * kOverlapClasses;
+  static constexpr int kMaxes = 3;
+
   double unbalanced_ratio() const {
     const double nc = n_contacts.value(), np = n_particles.value();
     if (nc <= 0 || np <= 0) return 0.0;
@@ -160,8 +181,16 @@ class Simulation {
   void collect_history(std::vector<PairHistoryEntry>& pairs, std::vector<WallHistoryEntry>& walls) const;
 
  private:
-  void rebuild();
+  struct Broadcast;  ///< rank 0's decision for the next step (simulation.cpp)
+  // the stages of step(), in order
+  void rebuild_or_forward();
+  void contacts(bool store_results);
   void measure(SyncData& d) const;
+  void observe();
+  void integrate(SyncData& d);
+  Broadcast sync_walls(Controller& ctrl, SyncData& d);
+  void move_walls(const Broadcast& b);
+  void rebuild();
   /// Owned particles in id order: ids follow a space-filling curve (generation), so this is also
   /// a spatial order for the caches.
   void sort_owned_by_id();

@@ -2,6 +2,8 @@
 /// The stages of the true triaxial test (docs/physics.md §5) as Controllers (rank 0): the wall motion of the
 /// stage, its stop criterion and its output schedule. Each has a small state vector for
 /// checkpoints.
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,18 @@ struct Cadence {
   long check_every = 100;   ///< measure (unbalanced force, KE, overlaps) every this many steps
   long output_every = 5000; ///< time-series row every this many steps (preparation stages)
 };
+
+/// The test's stages in their order (docs/physics.md §5), with the code of each in the time
+/// series' `stage` column.
+struct StageInfo {
+  const char* name;
+  int series_code;
+};
+inline constexpr std::array<StageInfo, 3> kStageOrder = {{{"rearrange", 2}, {"isotropic", 3}, {"shear", 4}}};
+/// The entry of a stage in kStageOrder; InputError naming the stages otherwise.
+const StageInfo& stage_info(const std::string& name);
+/// The stage after `name`, "" after the last one.
+std::string stage_after(const std::string& name);
 
 /// A stage: a Controller with a name and a saveable state.
 class StageController : public Controller {
@@ -32,6 +46,12 @@ class StageController : public Controller {
   virtual double progress(const SyncData& d, const Walls& w, long step) const = 0;
   /// The servo budget (faults.servo_tol, faults.servo_max_steps) of stages that hold a stress.
   virtual void set_servo_watch(const ServoWatch&) {}
+  /// The particles' radius growth factor for a step, for stages that grow them (none: full size).
+  virtual std::optional<double> growth_at(long step, double f0) const { (void)step; (void)f0; return std::nullopt; }
+  /// What the stage leaves behind after its last step (collective; the simulation on every rank).
+  virtual void on_done(Simulation& sim) const { (void)sim; }
+  /// Label of the snapshot the stage asks for ("snapshot" when it does not name them).
+  virtual std::string snapshot_label() const { return "snapshot"; }
 
  protected:
   Vec3 L0_ = Vec3::Ones();
@@ -53,7 +73,9 @@ class RearrangeStage : public StageController {
   std::string status(const SyncData& d, const Walls& w) const override;
   double progress(const SyncData& d, const Walls& w, long step) const override;
   /// Radius growth factor at a step: f0 + (1 - f0) min(1, (step - start)/growth_steps).
-  double growth_at(long step, double f0) const;
+  std::optional<double> growth_at(long step, double f0) const override;
+  /// The radii at full size and the particles at rest.
+  void on_done(Simulation& sim) const override;
 
  private:
   long start_, growth_, relax_;
@@ -107,7 +129,7 @@ class ShearStage : public StageController {
   std::string status(const SyncData& d, const Walls& w) const override;
   double progress(const SyncData& d, const Walls& w, long step) const override;
   /// The snapshot label due at the last observe step ("" when none).
-  const std::string& snapshot_label() const { return snap_label_; }
+  std::string snapshot_label() const override { return snap_label_; }
   /// Snapshot label of an axial strain [%], e.g. "eps1_05.00_pct".
   static std::string label_of(double eps1_pct);
   void set_servo_watch(const ServoWatch& w) override { watch_ = w; }
