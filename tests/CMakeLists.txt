@@ -7,6 +7,8 @@ add_library(dem_test_util STATIC test_util.cpp)
 target_link_libraries(dem_test_util PUBLIC dem_core GTest::gtest)
 add_executable(dem_unit_tests ${DEM_UNIT_TESTS} test_main.cpp)
 target_link_libraries(dem_unit_tests PRIVATE dem_test_util)
+# the closed loop's internal parts (src/calib/loop_*.hpp) are unit-tested too
+target_include_directories(dem_unit_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_definitions(dem_unit_tests PRIVATE DEM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(dem_unit_tests PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
 

@@ -1,7 +1,9 @@
 #pragma once
 // The closed loop's driver class (internal to src/calib/): Loop plans the calibration and
-// validation split and runs the loop (closed_loop.cpp) and --identify (identify.cpp); the truth
-// file the synthesizer writes (synthesize.cpp) and --identify reads.
+// validation split (loop_plan.cpp) and runs the loop as its list of steps (closed_loop.cpp, one
+// file per step) and --identify (identify.cpp); the truth file the synthesizer writes
+// (synthesize.cpp) and --identify reads (truth_file.cpp).
+#include <set>
 #include <string>
 #include <vector>
 
@@ -9,6 +11,8 @@
 #include "dem/calib/calibrator.hpp"
 #include "dem/calib/diagnosis.hpp"
 #include "loop_core.hpp"
+#include "loop_files.hpp"
+#include "loop_result.hpp"
 
 namespace dem::calib::loop {
 
@@ -58,6 +62,12 @@ class Loop : public Core {
     }
     return mu;
   }
+  /// The starting point: every base parameter at its start value.
+  Model start_model() const {
+    Model m0;
+    for (const auto& p : base_params_) m0.set(p.key, *p.x0);
+    return m0;
+  }
   /// Staged BOBYQA from `start`; each evaluation runs every stage test at `seeds` ({} = calibration.seeds).
   Model calibrate(SimRunner& run, const Model& start, const std::vector<Resolved>& stages, int maxeval, double rho_begin,
                   Json& trace, const std::vector<long>& seeds = {});
@@ -66,12 +76,26 @@ class Loop : public Core {
   /// calibration.rho_end. Its trace goes into `trace` in calibrate()'s format.
   Model refit_gauss_newton(SimRunner& run, const Model& start, const Resolved& stage, int maxeval, double radius,
                            Json& trace);
+  /// The stage of an effect's joint refit: the base parameters and the effect's continuous ones on the tests `cal`.
+  Resolved joint_stage(const Effect* e, const std::vector<int>& cal) const;
+  /// Step 1: the density tables of `tkeys` measured at model `at`, and every test's preparation friction from them.
+  void map_density(SimRunner& run, LoopResult& R, const std::set<TableKey>& tkeys, const Model& at);
+  /// Step 3a: the screening of every candidate at the calibrated point `base` (loop_screen.cpp).
+  Screening screen(SimRunner& run, const Model& base, const std::vector<int>& cal) const;
+  /// Step 3b: the confirming refits of the best screened candidates and the null refit (loop_confirm.cpp).
+  Confirmation confirm(SimRunner& run, const Model& base, Screening& S, const std::vector<int>& cal,
+                       const std::vector<int>& val, const std::set<TableKey>& tkeys);
+  /// Step 4: the winner (none: the best base model) recalibrated, and the tables its final model prepares with.
+  Recalibration recalibrate(SimRunner& run, const Candidate* winner, const Model& base_best, const std::vector<int>& cal,
+                            const std::set<TableKey>& tkeys, const Model& tables_model);
+  /// Step 5: the start, base and final models on the calibration and the held-out tests.
+  void final_errors(SimRunner& run, LoopResult& R) const;
+  /// Step 6: report.json, report.md, curves.csv, residuals.csv and the figures (rank 0).
+  void write_outputs(const LoopResult& R) const;
   /// Create the (empty) output folder: the same rule for the loop and --identify. Collective.
   void open_output() const;
   /// dem_calibrate --identify: what a synthesized dataset lets the loop identify (closed_loop.hpp).
   int identify();
-  Json structure(const std::vector<int>& idx, const std::vector<TestResidual>& res) const;
-  void write_report(const std::string& dir, const Json& rep, const std::string& md) const;
 
   LoopOptions o_;
   TruthFile truth_;  ///< --identify only

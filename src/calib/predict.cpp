@@ -8,6 +8,7 @@
 
 #include "dem/calib/closed_loop.hpp"
 #include "loop_core.hpp"
+#include "loop_files.hpp"
 
 namespace dem::calib {
 

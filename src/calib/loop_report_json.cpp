@@ -1,0 +1,225 @@
+// report.json of the closed loop (loop_report.hpp).
+#include <cmath>
+
+#include "loop_report.hpp"
+
+namespace dem::calib::loop {
+
+Json report_json(const ReportContext& ctx, const LoopResult& R) {
+  const CalibConfig& c = ctx.c;
+  const Candidate* winner = R.winner();
+  const auto& tables = R.tables;
+  const auto& tables_start = R.tables_start;
+  const auto& final_tables = R.recal.final_tables;
+  const Model& final_tables_model = R.recal.final_tables_model;
+  const std::vector<int>& cal = R.cal;
+  const std::vector<int>& val = R.val;
+  const std::vector<Eval>& ecal = R.ecal;
+  const std::vector<Eval>& evalv = R.evalv;
+  const std::vector<Model>& models = R.models;
+  const std::vector<double>& mu_start = R.mu_start;
+  const Json& traces = R.traces;
+  const Json& traces2 = R.recal.traces;
+  const Json& conf_traces = R.confirm.traces;
+  const NoiseModel& noise = R.screen.noise;
+  const Eval& E0 = R.screen.base;
+  const double ssr0 = R.screen.ssr_base;
+  const std::vector<Candidate>& cands = R.screen.cands;
+  const std::vector<std::size_t>& order = R.screen.order;
+  const Model& null_model = R.confirm.null_model;
+  const double J_null = R.confirm.J_null, ssr_null = R.confirm.ssr_null, J_null_heldout = R.confirm.J_null_heldout;
+  const double J_noise = R.verdict.J_noise;
+  const std::string& verdict = R.verdict.text;
+  const char* const* mnames = kModelNames;
+  Json rep = Json::object();
+  rep["tool"] = "dem_calibrate";
+  rep["command"] = ctx.o.command_line;
+  rep["dataset"] = dataset_json(ctx.ds, ctx.notes);
+  rep["calibration_config"] = ctx.o.config;
+  rep["calibration_config_toml"] = config_text(ctx.o.config);
+  rep["code"] = code_json();
+  Json ec = Json::object();
+  ec["sigma_ref_kPa"] = ctx.ectx.sigma_ref_kPa;
+  ec["has_rubber"] = ctx.ectx.has_rubber;
+  ec["has_shear"] = ctx.ectx.has_shear;
+  rep["effect_context"] = ec;
+  rep["solver_overrides"] = ctx.solver.non_defaults();
+  Json pj = Json::object();
+  pj["rearrangement"] = "generation + frictionless rearrangement once per seed with Table 2 stiffness (cached), "
+                        "then every trial parameter set from that state (docs/physics.md §5.1-5.2)";
+  pj["preparation"] = "isotropic compression to sigma3 with mu_prep (isotropic.mu_ss = mu_rs) and rolling friction "
+                      "mapping.mu_r_prep = " + num(c.mu_r_prep);
+  pj["shear_inertial_number"] = ctx.solver.get_real("shear.inertial_number");
+  pj["sample_scale"] = ctx.solver.get_real("sample.scale");
+  pj["seeds"] = std::vector<double>(c.seeds.begin(), c.seeds.end());
+  pj["noise_seeds"] = std::vector<double>(c.noise_seeds.begin(), c.noise_seeds.end());
+  rep["protocol"] = pj;
+  Json sj = Json::object();
+  sj["q_over_sigma3"] = ctx.scales.q;
+  sj["epsv_pct"] = ctx.scales.v;
+  sj["iso_epsv_pct"] = ctx.scales.e;
+  rep["scales"] = sj;
+  rep["density_tables"] = tables_json(tables);
+  rep["mapping_model"] = final_tables_model.json();  // where the final model's tables are measured
+  if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(tables_start);
+  if (!final_tables.empty()) rep["density_tables_final"] = tables_json(final_tables);
+  if (winner && winner->e->kind == EffectKind::State) {
+    // a state effect prepares with tables measured at the final model's own point (Core::state_preparations)
+    const Core::StateTables st = R.final_state;
+    Json fs = Json::object();
+    fs["density_tables"] = tables_json(st.tables);
+    fs["outside_dem_range"] = st.clamped;
+    Json per = Json::array();
+    for (std::size_t k = 0; k < 2; ++k) {
+      const std::vector<int>& ids = k == 0 ? cal : val;
+      const std::vector<Eval>& ev = k == 0 ? ecal : evalv;
+      for (std::size_t t = 0; t < ids.size() && !ev.empty(); ++t) {
+        const TestInfo& ti = ctx.tests[ids[t]];
+        const SimResult& sr = ev.back().sim(t, 0);
+        Json x = Json::object();
+        x["test_id"] = ti.lab->id;
+        x["Dr_lab_pct"] = ti.Dr_lab;
+        bool cl = false;
+        x["mu_prep"] = st.tables.count(ti.table_key()) ? Core::mu_prep_for(st.tables, ti, cl) : ti.mu_prep;
+        x["e_dem"] = sr.e_iso;
+        if (st.tables.count(ti.table_key())) x["Dr_dem_pct"] = st.tables.at(ti.table_key()).Dr_of(sr.e_iso);
+        per.push_back(x);
+      }
+    }
+    fs["tests"] = per;
+    rep["final_state"] = fs;
+  }
+  Json tj = Json::array();
+  for (std::size_t i = 0; i < ctx.tests.size(); ++i) {
+    const TestInfo& t = ctx.tests[i];
+    Json x = Json::object();
+    x["test_id"] = t.lab->id;
+    x["type"] = to_string(t.lab->type);
+    x["set"] = t.cal ? "calibration" : (t.val ? "validation" : "unused");
+    x["sigma3_kPa"] = t.lab->sigma3_kPa;
+    x["b"] = t.lab->b;
+    x["rubber_pct"] = t.lab->rubber_pct;
+    if (t.lab->rubber_volume_pct) x["rubber_volume_pct"] = *t.lab->rubber_volume_pct;
+    x["e0_lab"] = t.lab->e0 ? Json(*t.lab->e0) : Json();
+    x["Dr_lab_pct"] = t.Dr_lab;
+    x["Dr_defaulted"] = t.Dr_default;
+    x["mu_prep"] = t.mu_prep;
+    if (c.remap) x["mu_prep_at_start_parameters"] = mu_start[i];
+    x["Dr_outside_dem_range"] = t.clamped;
+    if (t.lab->strain_rate_pct_per_min) x["strain_rate_pct_per_min"] = *t.lab->strain_rate_pct_per_min;
+    if (t.rate_factor != 1.0) x["rate_factor"] = t.rate_factor;
+    if (t.lab->h_over_d) {
+      x["H_over_D"] = *t.lab->h_over_d;
+      x["box_mm"] = box_for_slenderness(ctx.solver.get_list("sample.box_mm"), *t.lab->h_over_d);
+    }
+    // what the DEM reached (first calibration seed of the base model)
+    const std::vector<Eval>& ev = t.cal ? ecal : evalv;
+    const std::vector<int>& ids = t.cal ? cal : val;
+    for (std::size_t k = 0; k < ids.size(); ++k)
+      if (ids[k] == static_cast<int>(i) && !ev.empty()) {
+        const SimResult* s = &ev[1].sim(k, 0);
+        x["e_dem"] = s->e_iso;
+        x["Dr_dem_pct"] = tables.at(t.table_key()).Dr_of(s->e_iso);
+        x["n_particles"] = s->n_particles;
+        x["inertial_number_mean"] = s->inertial_number;
+      }
+    tj.push_back(x);
+  }
+  rep["tests"] = tj;
+  rep["calibration"] = traces;
+  Json params = Json::object();
+  for (std::size_t k = 0; k < models.size(); ++k) params[mnames[k]] = models[k].json();
+  rep["parameters"] = params;
+  Json errs = Json::object();
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    Json e = Json::object();
+    e["calibration_J"] = ecal[k].J;
+    Json ct = Json::array();
+    for (std::size_t t = 0; t < cal.size(); ++t) ct.push_back(residual_json(ctx.tests[cal[t]], ecal[k].mean[t]));
+    e["calibration_tests"] = ct;
+    e["calibration_structure"] = residual_structure(ctx.tests, cal, ecal[k].mean);
+    if (!val.empty()) {
+      e["validation_J"] = evalv[k].J;
+      Json vt = Json::array();
+      for (std::size_t t = 0; t < val.size(); ++t) vt.push_back(residual_json(ctx.tests[val[t]], evalv[k].mean[t]));
+      e["validation_tests"] = vt;
+      e["validation_structure"] = residual_structure(ctx.tests, val, evalv[k].mean);
+    }
+    errs[mnames[k]] = e;
+  }
+  rep["errors"] = errs;
+  Json dg = Json::object();
+  Json nz = Json::object();
+  nz["n_elements"] = noise.n;
+  nz["n_eff"] = noise.n_eff;
+  nz["seeds"] = noise.n_seeds;
+  nz["noise_J"] = std::sqrt(noise.noise_ssr());
+  nz["block_sd"] = noise.block_sd;
+  nz["block_rho"] = noise.block_rho;
+  dg["noise"] = nz;
+  dg["J_base"] = E0.J;
+  // the lowest final / base ratio the seed scatter allows: a model without error scores ~ the noise-only J
+  dg["floor_ratio"] = J_null > 0 ? Json(std::sqrt(noise.noise_ssr()) / J_null) : Json();
+  Json nr = Json::object();
+  nr["enabled"] = c.confirm_null;
+  nr["J"] = J_null;
+  nr["whitened_ssr"] = ssr_null;
+  if (!std::isnan(J_null_heldout)) nr["heldout_J"] = J_null_heldout;
+  nr["point"] = null_model.json();
+  dg["null_refit"] = nr;
+  dg["confirmation"] = conf_traces;
+  dg["whitened_ssr_base"] = ssr0;
+  dg["criterion"] = c.criterion;
+  Json cj = Json::array();
+  for (std::size_t r = 0; r < order.size(); ++r) {
+    const Candidate& cd = cands[order[r]];
+    Json x = Json::object();
+    x["rank_screen"] = static_cast<int>(r + 1);
+    x["effect"] = cd.e->name;
+    x["kind"] = effect_kind_name(cd.e->kind);
+    x["title"] = cd.e->title;
+    x["physics"] = cd.e->physics;
+    x["parameter"] = cd.e->params[0].name;
+    x["probe"] = cd.e->params[0].probe;
+    x["screen_frac_explained"] = cd.s.frac_explained;
+    x["screen_dchi2"] = cd.s.dchi2;
+    x["screen_penalised"] = cd.s.penalised;
+    x["screen_delta_e"] = cd.s.delta_e;
+    x["wrong_sign"] = cd.s.wrong_sign;
+    x["confirmed"] = cd.confirmed;
+    if (cd.confirmed) {
+      x["confirm_J"] = cd.J_conf;
+      x["confirm_dchi2"] = cd.dchi2_conf;
+      x["confirm_penalised"] = cd.pen_conf;
+      x["confirm_point"] = cd.point.json();
+      x["confirm_line_J"] = cd.J_line;
+      x["confirm_line_step"] = cd.step_line;
+      x["confirm_line_from_probe"] = cd.from_probe;
+      x["confirm_effect_off"] = cd.at_off;
+      x["confirm_explained_share"] = explained_share(cd.J_conf, J_null, J_noise);
+      if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
+      if (cd.point.mu_prep) {  // mapping.remap_effects: its own tables and preparations
+        x["density_tables"] = tables_json(cd.tables);
+        x["mu_prep"] = *cd.point.mu_prep;
+      }
+    }
+    cj.push_back(x);
+  }
+  dg["candidates"] = cj;
+  dg["not_applicable"] = ctx.not_applicable;
+  dg["winner"] = winner ? Json(winner->e->name) : Json();
+  dg["verdict"] = verdict;
+  dg["structure_base"] = residual_structure(ctx.tests, cal, E0.mean);
+  rep["diagnosis"] = dg;
+  rep["recalibration"] = traces2;
+  Json rt = Json::object();
+  rt["simulations_run"] = R.runtime.n_run;
+  rt["simulations_cached"] = R.runtime.n_cached;
+  rt["simulation_seconds"] = R.runtime.sim_seconds;
+  rt["wall_seconds"] = R.runtime.wall_seconds;
+  rt["groups"] = R.runtime.groups;
+  rep["runtime"] = rt;
+  return rep;
+}
+
+}  // namespace dem::calib::loop
