@@ -831,10 +831,10 @@ TEST(CalibOptimiser, TheGaussNewtonStepIsTheBoundedLeastSquaresMinimum) {
 }
 
 TEST(CalibOptimiser, GaussNewtonFollowsAValleyBetweenParameters) {
-  // The ninth run's valley: an effect parameter s that two base parameters can partly stand in for
+  // A valley: an effect parameter s that two base parameters can partly stand in for
   // (per unit of s the best e falls by 0.05 and the best m rises by 0.03; what is left of s's own
   // signal is weak), with the start near s's lower bound. The
-  // Gauss-Newton refit moves along the valley to its end within the study's budget of 16; it
+  // Gauss-Newton refit moves along the valley to its end within a budget of 16; it
   // evaluates its start first exactly, batches n differences then the 3-point line, keeps the
   // budget and the bounds, and ends below BOBYQA with the same budget and radius (reported).
   ParamSpace sp;
