@@ -111,6 +111,10 @@ add_test(NAME regression_scorecard_compare
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_compare.py
           --repo ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/regression_scorecard_compare)
 set_tests_properties(regression_scorecard_compare PROPERTIES LABELS "regression")
+# the scorecard's seed scatter and its 'not resolved' comparisons (tools/scorecard_stats.py)
+add_test(NAME scorecard_stats
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_stats.py --repo ${CMAKE_SOURCE_DIR})
+set_tests_properties(scorecard_stats PROPERTIES LABELS "unit")
 add_subdirectory(peer)
 
 # viewer/: ParaView reads and draws a snapshot of a tiny run (issue 27 item 5, docs/viewing.md):

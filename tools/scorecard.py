@@ -16,7 +16,10 @@ For each claim it prints the measured values (per RC, per b) and a mechanical ve
   no       it does not hold
 The verdict rules are simple and stated with each claim (e.g. "rises with b" = Spearman rank
 correlation with b > 0.5); a human reads the numbers, not just the word. Replicate seeds of the
-same (RC, b, sigma3), when present, give the scatter (max - min) printed as 'spread'.
+same (RC, b, sigma3), when present, give the seed scatter of one sample (the pooled standard
+deviation, 'sd'): a comparison whose margin lies within 2 sd of that margin is 'not resolved', and a
+claim that rests on one is 'not resolved' rather than yes or no (tools/scorecard_stats.py). With
+--scatter-sigma3 S every card uses the replicates at S kPa.
 """
 import argparse
 import csv
@@ -28,6 +31,8 @@ import sys
 import h5py
 import numpy as np
 
+from scorecard_stats import NOT_RESOLVED, Z, all3, argmax_at, greater, in_sd, pooled_sd, spearman, trend, verdict, within
+
 SHEAR = 4
 
 
@@ -38,21 +43,8 @@ def fl(v):
         return float("nan")
 
 
-def spearman(x, y):
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    m = np.isfinite(x) & np.isfinite(y)
-    x, y = x[m], y[m]
-    if len(x) < 3:
-        return float("nan")
-    rx = np.argsort(np.argsort(x)).astype(float)
-    ry = np.argsort(np.argsort(y)).astype(float)
-    if rx.std() == 0 or ry.std() == 0:
-        return float("nan")
-    return float(np.corrcoef(rx, ry)[0, 1])
-
-
 class Data:
-    def __init__(self, sweeps, sigma3):
+    def __init__(self, sweeps, sigma3, scatter_sigma3=None):
         self.sweep = sweeps[0]
         rows = []
         for sw in sweeps:
@@ -65,6 +57,10 @@ class Data:
         self.rcs = sorted({fl(r["RC_pct"]) for r in self.rows})
         self.bs = sorted({fl(r["b"]) for r in self.rows})
         self.seed0 = fl(next((r["seed"] for r in self.rows if r["_dir"].startswith(self.sweep + os.sep)), 1))
+        s3 = sigma3 if scatter_sigma3 is None else scatter_sigma3
+        self.scatter_rows = [r for r in self.all if fl(r["sigma3_kPa"]) == s3]
+        self.scatter_sigma3 = s3
+        self._sd = {}
 
     def sel(self, rc=None, b=None, seed="first"):
         out = [r for r in self.rows if (rc is None or fl(r["RC_pct"]) == rc) and (b is None or fl(r["b"]) == b)]
@@ -85,6 +81,19 @@ class Data:
         vals = [fl(r[col]) for r in self.sel(rc=rc, b=b, seed=None)]
         return (max(vals) - min(vals), len(vals)) if len(vals) > 1 else (float("nan"), len(vals))
 
+    def sd(self, rc, f):
+        """Seed scatter of one sample of f (a column name or a function of a row) at this RC (None: every
+        RC): the pooled standard deviation over the (RC, b) cells with two seeds or more; NaN without."""
+        key = (rc, f if isinstance(f, str) else f.__name__)
+        if key not in self._sd:
+            get = (lambda r: fl(r[f])) if isinstance(f, str) else f
+            cells = {}
+            for r in self.scatter_rows:
+                if rc is None or fl(r["RC_pct"]) == rc:
+                    cells.setdefault((fl(r["RC_pct"]), fl(r["b"])), []).append(r)
+            self._sd[key] = pooled_sd([[get(r) for r in g] for g in cells.values() if len(g) > 1])
+        return self._sd[key]
+
     def ts(self, r):
         with h5py.File(os.path.join(r["_dir"], "results.h5"), "r") as f:
             t = f["timeseries"]
@@ -102,15 +111,6 @@ def fmt(v, d=3):
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "–"
     return f"{v:.{d}g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
-
-
-def verdict(flags):
-    flags = [f for f in flags if f is not None]
-    if not flags:
-        return "n/a"
-    if all(flags):
-        return "yes"
-    return "partly" if any(flags) else "no"
 
 
 def table_by_rc_b(D, col, d=3):
@@ -176,10 +176,15 @@ def card(D, P, S):
         e0 = [D.at_eps(r, "eta", 0.25) for r in rs]
         rel = (max(e0) - min(e0)) / np.mean(e0) if e0 else float("nan")
         lines.append(f"| {rc:g} % | " + " | ".join(fmt(c, 2) for c in cells) + f" | {fmt(rel, 2)} |")
-        flags.append(cells[3] < -0.5 and cells[4] < -0.5)
+        e10 = [D.at_eps(r, "eta", 10.0) for r in rs]
+        e15 = [D.at_eps(r, "eta", 15.0) for r in rs]
+        sd10 = D.sd(rc, lambda r, D=D: D.at_eps(r, "eta", 10.0))
+        sd15 = D.sd(rc, lambda r, D=D: D.at_eps(r, "eta", 15.0))
+        flags.append(all3(trend(bs, e10, -1, sd10), trend(bs, e15, -1, sd15)))
         m1s.append(f"RC {rc:g}: {fmt(cells[3], 2)} / {fmt(cells[4], 2)}")
     P("\n".join(lines))
-    P("\nrho_s = Spearman rank correlation with b. Rule: yes when rho_s < -0.5 at 10 % and 15 % for every RC.")
+    P("\nrho_s = Spearman rank correlation with b. Rule: yes when rho_s < -0.5 at 10 % and 15 % for every RC "
+      "(not resolved: the slope of eta against b within 2 standard errors of 0 for the seed scatter of eta).")
     V["M1"] = verdict(flags)
     S["M1"] = "rho_s(eta, b) at 10 % / 15 %: " + "; ".join(m1s)
     P(f"\n**verdict: {V['M1']}**\n")
@@ -192,11 +197,16 @@ def card(D, P, S):
     flags, m2s = [], []
     for rc in D.rcs:
         _, s = D.series(rc, "softening_pct")
-        flags.append(np.nanmean(s) > 5 if rc == 0 else np.nanmax(s) < 2)
+        sd = D.sd(rc, "softening_pct")
+        if rc == 0:
+            flags.append(greater(float(np.nanmean(s)), 5.0, sd / math.sqrt(max(1, np.isfinite(s).sum()))))
+        else:
+            flags.append(all3(*[greater(2.0, x, float("nan"), sd) for x in s]))
         m2s.append(f"RC {rc:g}: {fmt(float(np.nanmean(s)), 2)} ({fmt(float(np.nanmin(s)), 2)}-{fmt(float(np.nanmax(s)), 2)})")
     V["M2"] = verdict(flags)
     S["M2"] = "softening % mean (min-max) over b: " + "; ".join(m2s)
-    P(f"\nRule: sand softening > 5 % (mean over b), every mixture test < 2 % (hardening: no drop after the peak). "
+    P(f"\nRule: sand softening > 5 % (mean over b), every mixture test < 2 % (hardening: no drop after the peak); "
+      f"not resolved when a value lies within 2 sd of its threshold. "
       f"**verdict: {V['M2']}**\n")
 
     P("### M3 phi_p(b): rises to a maximum at b = 0.6 (sand) / 0.8 (mixtures), phi_p(1) > phi_p(0) (Fig 6a)")
@@ -210,19 +220,22 @@ def card(D, P, S):
         bmax = bs[int(np.nanargmax(v))]
         target = 0.6 if rc == 0 else 0.8
         interior = 0 < bmax < 1
-        flags3.append(abs(bmax - target) < 1e-9)
+        sd = D.sd(rc, "phi_p_deg")
+        flags3.append(argmax_at(bs, v, target, sd))
         b0, b1 = D.value(rc, 0.0, "phi_p_deg"), D.value(rc, 1.0, "phi_p_deg")
-        flags3b.append(b1 > b0)
+        flags3b.append(greater(b1, b0, sd, sd))
         m3a.append(f"RC {rc:g}: b = {bmax:g}")
-        m3b.append(f"RC {rc:g}: {fmt(b1 - b0, 2)}")
+        m3b.append(f"RC {rc:g}: {fmt(b1 - b0, 2)}{in_sd(b1 - b0, math.sqrt(2) * sd)}")
         sp0 = D.spread(rc, 0.0, "phi_p_deg")
         lines.append(f"- RC {rc:g} %: max at b = {bmax:g} (paper {target:g}; interior maximum: {interior}); "
                      f"phi_p(1) - phi_p(0) = {fmt(b1 - b0)} deg" +
-                     (f"; seed spread at b = 0: {fmt(sp0[0])} deg over {sp0[1]} seeds" if sp0[1] > 1 else ""))
+                     (f"; seed sd of phi_p {fmt(sd)} deg (seed spread at b = 0: {fmt(sp0[0])} deg over {sp0[1]} seeds)"
+                      if sp0[1] > 1 else ""))
     P("\n" + "\n".join(lines))
     V["M3a"] = verdict(flags3)
     V["M3b"] = verdict(flags3b)
-    S["M3a"] = "max of phi_p at " + "; ".join(m3a)
+    S["M3a"] = "max of phi_p at " + "; ".join(m3a) + (f"; seed sd of phi_p: " + ", ".join(
+        f"RC {rc:g}: {fmt(D.sd(rc, 'phi_p_deg'), 2)}" for rc in D.rcs) + " deg" if math.isfinite(D.sd(None, "phi_p_deg")) else "")
     S["M3b"] = "phi_p(1) - phi_p(0) [deg]: " + "; ".join(m3b)
     P(f"\n**verdict: position of the maximum {V['M3a']}; phi_p(1) > phi_p(0) {V['M3b']}**\n")
 
@@ -233,21 +246,27 @@ def card(D, P, S):
         v = [D.value(rc, b, "phi_p_deg") for rc in (0.0, 10.0, 30.0)]
         if any(math.isnan(x) for x in v):
             continue
-        c = (v[1] < v[0], v[2] > v[1], v[1] < v[0] and v[2] < v[0])
-        f_all.append(all(c))
+        sd = [D.sd(rc, "phi_p_deg") for rc in (0.0, 10.0, 30.0)]
+        c = (greater(v[0], v[1], sd[0], sd[1]), greater(v[2], v[1], sd[2], sd[1]),
+             all3(greater(v[0], v[1], sd[0], sd[1]), greater(v[0], v[2], sd[0], sd[2])))
+        f_all.append(all3(*c))
         if b == 0.0:
-            f_b0 = all(c)
-        lines.append(f"| {b:g} | " + " | ".join(fmt(x) for x in v) + " | " + " | ".join("yes" if x else "no" for x in c) + " |")
+            f_b0 = all3(*c)
+        lines.append(f"| {b:g} | " + " | ".join(fmt(x) for x in v) + " | " +
+                     " | ".join(NOT_RESOLVED if x is None else ("yes" if x else "no") for x in c) + " |")
     P("\n".join(lines))
     for rc in D.rcs:
         sp = D.spread(rc, 0.0, "phi_p_deg")
         if sp[1] > 1:
             vals = [fl(r["phi_p_deg"]) for r in D.sel(rc=rc, b=0.0, seed=None)]
             P(f"- seeds at RC {rc:g} %, b = 0: phi_p = {', '.join(fmt(x) for x in vals)} (spread {fmt(sp[0])} deg)")
-    V["M4"] = verdict([f_b0]) if f_b0 is not None else "n/a"
+    V["M4"] = verdict([f_b0]) if any(fl(r["b"]) == 0.0 for r in D.sel()) else "n/a"
     V["M4all"] = verdict(f_all)
     S["M4"] = "phi_p at b = 0 [deg]: " + ", ".join(f"RC {rc:g}: {fmt(D.value(rc, 0.0, 'phi_p_deg'))}" for rc in D.rcs)
-    S["M4all"] = f"all three parts hold at {sum(f_all)} of {len(f_all)} b values"
+    S["M4all"] = (f"all three parts hold at {sum(1 for f in f_all if f)} of {len(f_all)} b values"
+                  + (f", not resolved at {sum(1 for f in f_all if f is None)}" if None in f_all else ""))
+    if math.isfinite(D.sd(None, "phi_p_deg")):
+        S["M4"] += "; seed sd " + ", ".join(f"RC {rc:g}: {fmt(D.sd(rc, 'phi_p_deg'), 2)}" for rc in D.rcs)
     P(f"\n**verdict: at b = 0 {V['M4']}; at each b {V['M4all']}**\n")
 
     # ---- micro
@@ -259,13 +278,14 @@ def card(D, P, S):
     fl_b = []
     for rc in D.rcs:
         bs, v = D.series(rc, "Zm_end")
-        fl_b.append(spearman(bs, v) > 0.5)
+        fl_b.append(trend(bs, v, +1, D.sd(rc, "Zm_end")))
     z0 = [D.value(rc, 0.0, "Zm_0") for rc in D.rcs]
     z30 = np.nanmean(D.series(30.0, "Zm_end")[1]) if 30.0 in D.rcs else float("nan")
     z10 = np.nanmean(D.series(10.0, "Zm_end")[1]) if 10.0 in D.rcs else float("nan")
-    V["Z1a"] = verdict([all(abs(z - 4.0) < 0.3 for z in z0 if not math.isnan(z))])
+    n_b = max(1, len(D.bs))
+    V["Z1a"] = verdict([within(z, 4.0, 0.3, D.sd(rc, "Zm_0")) for rc, z in zip(D.rcs, z0) if not math.isnan(z)])
     V["Z1b"] = verdict(fl_b)
-    V["Z1c"] = verdict([z30 > z10])
+    V["Z1c"] = verdict([greater(z30, z10, D.sd(30.0, "Zm_end") / math.sqrt(n_b), D.sd(10.0, "Zm_end") / math.sqrt(n_b))])
     S["Z1a"] = "Zm at the start of shearing: " + ", ".join(f"RC {rc:g}: {fmt(z)}" for rc, z in zip(D.rcs, z0))
     S["Z1b"] = "rho_s(Zm(15 %), b): " + "; ".join(f"RC {rc:g}: {fmt(spearman(*D.series(rc, 'Zm_end')), 2)}" for rc in D.rcs)
     S["Z1c"] = f"mean Zm(15 %): RC 30: {fmt(z30)}, RC 10: {fmt(z10)}"
@@ -284,19 +304,21 @@ def card(D, P, S):
         if rs:
             c = D.ts(rs[0])
             zss, zrs, zrr = c["Zss"][0], c["Zrs"][0], c["Zrr"][0]
-            f_order.append(zss > zrr > zrs)
+            sd = {k: D.sd(rc, lambda r, k=k, D=D: float(D.ts(r)[k][0])) for k in ("Zss", "Zrs", "Zrr")}
+            f_order.append(all3(greater(zss, zrr, sd["Zss"], sd["Zrr"]), greater(zrr, zrs, sd["Zrr"], sd["Zrs"])))
             z2a.append(f"RC {rc:g}: Zss {fmt(zss)}, Zrr {fmt(zrr)}, Zrs {fmt(zrs)}")
             lines.append(f"- RC {rc:g} %, start of shearing (b = 0): Zss {fmt(zss)}, Zrr {fmt(zrr)}, Zrs {fmt(zrs)}")
         for col in ("Zss_end", "Zrs_end"):
             bs, v = D.series(rc, col)
-            f_b.append(spearman(bs, v) > 0.5)
+            f_b.append(trend(bs, v, +1, D.sd(rc, col)))
             lines.append(f"- RC {rc:g} %: rho_s({col}, b) = {fmt(spearman(bs, v), 2)}")
             z2b.append(f"RC {rc:g} {col[:3]}: {fmt(spearman(bs, v), 2)}")
     if 10.0 in D.rcs and 30.0 in D.rcs:
         for col, sign in (("Zss_end", -1), ("Zrs_end", 1), ("Zrr_end", 1)):
             m10 = np.nanmean(D.series(10.0, col)[1])
             m30 = np.nanmean(D.series(30.0, col)[1])
-            f_rc.append(sign * (m30 - m10) > 0)
+            s10, s30 = D.sd(10.0, col) / math.sqrt(n_b), D.sd(30.0, col) / math.sqrt(n_b)
+            f_rc.append(greater(m30, m10, s30, s10) if sign > 0 else greater(m10, m30, s10, s30))
             z2c.append(f"{col[:3]} {fmt(m10)} -> {fmt(m30)}")
             lines.append(f"- {col} mean over b: 10 % {fmt(m10)}, 30 % {fmt(m30)} (paper: {'falls' if sign < 0 else 'rises'})")
     P("\n" + "\n".join(lines))
@@ -312,16 +334,24 @@ def card(D, P, S):
         P(table_by_rc_b(D, col))
     f_ss, f_rr, f_rs10, f_rs30 = [], [], [], []
     d_ss, v_rr, d_rs = [], [], {10.0: [], 30.0: []}
+    def ss_minus_all(r):
+        return fl(r["strong_ratio_ss_end"]) - fl(r["strong_ratio_end"])
+
+    def rs_minus_all(r):
+        return fl(r["strong_ratio_rs_end"]) - fl(r["strong_ratio_end"])
+
     for r in D.sel():
-        if fl(r["RC_pct"]) > 0:
-            f_ss.append(abs(fl(r["strong_ratio_ss_end"]) - fl(r["strong_ratio_end"])) < 0.03)
-            d_ss.append(fl(r["strong_ratio_ss_end"]) - fl(r["strong_ratio_end"]))
+        rc = fl(r["RC_pct"])
+        if rc > 0:
+            f_ss.append(within(ss_minus_all(r), 0.0, 0.03, D.sd(rc, ss_minus_all)))
+            d_ss.append(ss_minus_all(r))
             rr = fl(r["strong_ratio_rr_min"])
-            f_rr.append(rr >= 0.8 if not math.isnan(rr) else None)
+            f_rr.append(greater(rr, 0.8, D.sd(rc, "strong_ratio_rr_min")) if not math.isnan(rr) else "skip")
             v_rr.append((rr, fl(r["strong_ratio_rr_mean"])))
-            d = fl(r["strong_ratio_rs_end"]) - fl(r["strong_ratio_end"])
-            d_rs.setdefault(fl(r["RC_pct"]), []).append(d)
-            (f_rs10 if fl(r["RC_pct"]) == 10 else f_rs30).append(d > 0.02 if fl(r["RC_pct"]) == 10 else abs(d) < 0.03)
+            d = rs_minus_all(r)
+            d_rs.setdefault(rc, []).append(d)
+            sd = D.sd(rc, rs_minus_all)
+            (f_rs10 if rc == 10 else f_rs30).append(greater(d, 0.02, sd) if rc == 10 else within(d, 0.0, 0.03, sd))
     V["S1ss"], V["S1rr"], V["S1rs10"], V["S1rs30"] = verdict(f_ss), verdict(f_rr), verdict(f_rs10), verdict(f_rs30)
     if d_ss:
         S["S1ss"] = f"ss - overall at 15 %: {fmt(min(d_ss), 2)} to {fmt(max(d_ss), 2)}"
@@ -342,8 +372,8 @@ def card(D, P, S):
         bs, v = D.series(rc, "strong_ratio_rs_mean")
         bz, z = D.series(rc, "Zrs_end")
         a1, a2 = spearman(bs, v), spearman(bz, z)
-        f.append(a1 < -0.5)
-        f.append(a2 > 0.5)
+        f.append(trend(bs, v, -1, D.sd(rc, "strong_ratio_rs_mean")))
+        f.append(trend(bz, z, +1, D.sd(rc, "Zrs_end")))
         s2.append(f"RC {rc:g}: {fmt(a1, 2)} / {fmt(a2, 2)}")
         lines.append(f"- RC {rc:g} %: rho_s(rs strong ratio (mean over shearing), b) = {fmt(a1, 2)}; rho_s(Zrs(15 %), b) = {fmt(a2, 2)}")
     P("\n".join(lines))
@@ -359,24 +389,27 @@ def card(D, P, S):
     lines, f_b, f_123, f1a, f1b = [], [], [], [], []
     for rc in D.rcs:
         bs, v = D.series(rc, "fabric_strong_dev_peak")
-        f_b.append(spearman(bs, v) < -0.5)
+        f_b.append(trend(bs, v, -1, D.sd(rc, "fabric_strong_dev_peak")))
         r1 = spearman(*D.series(rc, "fabric_strong_1_end"))
         r2 = spearman(*D.series(rc, "fabric_strong_2_end"))
         r3 = spearman(*D.series(rc, "fabric_strong_3_end"))
-        f_123 += [r1 < -0.5, r2 > 0.5, r3 < -0.5]
+        f_123 += [trend(*D.series(rc, f"fabric_strong_{k}_end"), sg, D.sd(rc, f"fabric_strong_{k}_end"))
+                  for k, sg in ((1, -1), (2, +1), (3, -1))]
         f1a.append(f"RC {rc:g}: {fmt(r1, 2)}, {fmt(r2, 2)}, {fmt(r3, 2)}")
         f1b.append(f"RC {rc:g}: {fmt(spearman(bs, v), 2)}")
         lines.append(f"- RC {rc:g} %: rho_s with b: phi1s {fmt(r1, 2)}, phi2s {fmt(r2, 2)}, phi3s {fmt(r3, 2)}, peak dev {fmt(spearman(bs, v), 2)}")
     f_rc = []
     for b in D.bs:
         v = [D.value(rc, b, "fabric_strong_dev_peak") for rc in (0.0, 10.0, 30.0)]
+        sd = [D.sd(rc, "fabric_strong_dev_peak") for rc in (0.0, 10.0, 30.0)]
         if not any(math.isnan(x) for x in v):
-            f_rc.append(v[0] > v[1] and v[0] > v[2])
+            f_rc.append(all3(greater(v[0], v[1], sd[0], sd[1]), greater(v[0], v[2], sd[0], sd[2])))
     P("\n".join(lines))
     V["F1a"], V["F1b"], V["F1c"] = verdict(f_123), verdict(f_b), verdict(f_rc)
     S["F1a"] = "rho_s(phi1s, phi2s, phi3s at 15 %, b): " + "; ".join(f1a)
     S["F1b"] = "rho_s(peak dev. strong fabric, b): " + "; ".join(f1b)
-    S["F1c"] = f"sand above both mixtures at {sum(f_rc)} of {len(f_rc)} b values"
+    S["F1c"] = (f"sand above both mixtures at {sum(1 for f in f_rc if f)} of {len(f_rc)} b values"
+                + (f", not resolved at {sum(1 for f in f_rc if f is None)}" if None in f_rc else ""))
     P(f"\n**verdict: phi1s/phi2s/phi3s trends with b {V['F1a']}; peak deviatoric fabric falls with b {V['F1b']}; "
       f"sand above both mixtures at each b {V['F1c']}**\n")
 
@@ -384,14 +417,15 @@ def card(D, P, S):
     P(table_by_rc_b(D, "mean_fn_end_N"))
     f_b, f_rc = [], []
     for rc in D.rcs:
-        f_b.append(spearman(*D.series(rc, "mean_fn_end_N")) > 0.5)
+        f_b.append(trend(*D.series(rc, "mean_fn_end_N"), +1, D.sd(rc, "mean_fn_end_N")))
     for b in D.bs:
         v = [D.value(rc, b, "mean_fn_end_N") for rc in (0.0, 10.0, 30.0)]
+        sd = [D.sd(rc, "mean_fn_end_N") for rc in (0.0, 10.0, 30.0)]
         if not any(math.isnan(x) for x in v):
-            f_rc.append(v[0] < v[1] < v[2])
+            f_rc.append(all3(greater(v[1], v[0], sd[1], sd[0]), greater(v[2], v[1], sd[2], sd[1])))
     V["N1b"], V["N1rc"] = verdict(f_b), verdict(f_rc)
     S["N1b"] = "rho_s(<fn>(15 %), b): " + "; ".join(f"RC {rc:g}: {fmt(spearman(*D.series(rc, 'mean_fn_end_N')), 2)}" for rc in D.rcs)
-    S["N1rc"] = f"<fn>(0 %) < <fn>(10 %) < <fn>(30 %) at {sum(f_rc)} of {len(f_rc)} b values; b = 0: " + ", ".join(
+    S["N1rc"] = f"<fn>(0 %) < <fn>(10 %) < <fn>(30 %) at {sum(1 for f in f_rc if f)} of {len(f_rc)} b values; b = 0: " + ", ".join(
         f"{fmt(D.value(rc, 0.0, 'mean_fn_end_N'))} N" for rc in D.rcs)
     P(f"\n**verdict: rises with b {V['N1b']}; rises with RC {V['N1rc']}**\n")
 
@@ -436,12 +470,14 @@ def main(argv):
     ap.add_argument("--notes", help="markdown with one '## KEY' section per claim: the discussion (causes) "
                                     "printed with the summary table")
     ap.add_argument("--title", default="Reproduction scorecard")
+    ap.add_argument("--scatter-sigma3", type=float, help="judge every card against the replicate seeds at this "
+                                                          "sigma3 (default: each card's own)")
     a = ap.parse_args(argv)
     sweeps = [os.path.abspath(x) for x in a.sweep]
     notes = read_notes(a.notes) if a.notes else {}
     cards, verdicts, summaries = [], {}, {}
     for s3 in a.sigma3:
-        D = Data(sweeps, s3)
+        D = Data(sweeps, s3, a.scatter_sigma3)
         lines = []
         S = {}
         lines.append(f"## Numbers at sigma3 = {s3:g} kPa ({len(D.rows)} complete tests; RC "
@@ -471,8 +507,15 @@ def main(argv):
           f" | {summaries[a.sigma3[0]].get(k, '')} |")
     P("| QC | sigma3 held constant while shearing (the test's definition) | " +
       " | ".join(summaries[s].get("QC", "") for s in a.sigma3) + " | see 'P0' below |")
-    counts = {s: {v: list(verdicts[s].values()).count(v) for v in ("yes", "partly", "no")} for s in a.sigma3}
-    P("\n" + "; ".join(f"sigma3 = {s:g} kPa: {c['yes']} yes, {c['partly']} partly, {c['no']} no" for s, c in counts.items()) + ".\n")
+    counts = {s: {v: list(verdicts[s].values()).count(v) for v in ("yes", "partly", "no", NOT_RESOLVED)} for s in a.sigma3}
+    P("\n" + "; ".join(f"sigma3 = {s:g} kPa: {c['yes']} yes, {c['partly']} partly, {c['no']} no, {c[NOT_RESOLVED]} not resolved"
+                        for s, c in counts.items()) + ".\n")
+    sc = [D for D in (Data(sweeps, s, a.scatter_sigma3) for s in a.sigma3) if D.scatter_rows]
+    if sc and any(math.isfinite(D.sd(None, "phi_p_deg")) for D in sc):
+        D0 = sc[0]
+        P(f"Seed scatter: the replicate seeds at sigma3 = {D0.scatter_sigma3:g} kPa; a comparison whose margin is within "
+          f"{Z:g} standard deviations of that margin is **not resolved** (tools/scorecard_stats.py). Seed sd of phi_p: "
+          + ", ".join(f"RC {rc:g} %: {fmt(D0.sd(rc, 'phi_p_deg'), 2)} deg" for rc in D0.rcs) + ".\n")
     if notes:
         P("## Discussion: disagreements and their likely causes\n")
         for k, text in notes.items():
