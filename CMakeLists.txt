@@ -26,6 +26,7 @@ find_package(toml11 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(NLopt REQUIRED CONFIG)
 find_package(nlohmann_json 3 REQUIRED CONFIG)  # calibration reports (Debian nlohmann-json3-dev)
+find_package(Boost 1.74 REQUIRED)  # Boost.Math: Student t quantiles of the paired gate (Debian libboost-dev)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 
@@ -50,7 +51,7 @@ add_dependencies(dem_core dem_version)
 target_include_directories(dem_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_include_directories(dem_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS} ${METIS_INCLUDE_DIR})
 target_link_libraries(dem_core PUBLIC MPI::MPI_CXX Eigen3::Eigen ${HDF5_C_LIBRARIES} ${METIS_LIBRARY}
-  toml11::toml11 CLI11::CLI11 NLopt::nlopt nlohmann_json::nlohmann_json)
+  toml11::toml11 CLI11::CLI11 NLopt::nlopt nlohmann_json::nlohmann_json Boost::headers)
 target_compile_definitions(dem_core PUBLIC ${HDF5_C_DEFINITIONS} EIGEN_DONT_PARALLELIZE
   DEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_compile_options(dem_core PRIVATE ${DEM_WARNINGS} ${DEM_OPT_FLAGS})

@@ -9,7 +9,7 @@
 #                 "viewer" test; Debian's ParaView renders through X, so headless runs use xvfb-run)
 set -euo pipefail
 PKGS=(build-essential cmake pkg-config libopenmpi-dev openmpi-bin libeigen3-dev libhdf5-openmpi-dev
-      libmetis-dev libnlopt-dev libnlopt-cxx-dev nlohmann-json3-dev libtoml11-dev libcli11-dev hdf5-tools googletest libgtest-dev
+      libmetis-dev libboost-dev libnlopt-dev libnlopt-cxx-dev nlohmann-json3-dev libtoml11-dev libcli11-dev hdf5-tools googletest libgtest-dev
       python3 python3-h5py python3-numpy python3-matplotlib clang libclang-rt-14-dev)
 for arg in "$@"; do
   case "$arg" in

@@ -215,6 +215,17 @@ const std::vector<Key>& keys() {
       {"diagnosis.min_explained", "0.25", "share of the systematic residual (J_null^2 - J^2) / (J_null^2 - J_noise^2) a "
                                            "winner must explain (0: any gain that beats the noise)",
        [](CalibConfig& c, const toml::value& v) { c.min_explained = as_num(v, "diagnosis.min_explained"); range(c.min_explained, 0, 1, "diagnosis.min_explained"); }},
+      {"diagnosis.gate", "\"noise\"",
+       "how a candidate passes: noise (the null model's J above the noise-only J, then the whitened penalised gain "
+       "over the null refit and diagnosis.min_explained) or paired (its improvement in J over the null model at "
+       "the fresh diagnosis.noise_seeds, common random numbers, above its scatter across those seeds: a one-sided "
+       "Student t lower bound at diagnosis.gate_confidence; needs two noise seeds or more)",
+       [](CalibConfig& c, const toml::value& v) {
+         c.gate = as_str(v, "diagnosis.gate");
+         if (c.gate != "noise" && c.gate != "paired") throw InputError("calibration config: 'diagnosis.gate' must be noise or paired");
+       }},
+      {"diagnosis.gate_confidence", "0.95", "one-sided confidence of the paired gate's lower bound on the improvement",
+       [](CalibConfig& c, const toml::value& v) { c.gate_confidence = as_num(v, "diagnosis.gate_confidence"); range(c.gate_confidence, 0.5, 1, "diagnosis.gate_confidence", true); }},
       {"diagnosis.fd_rel_step", "0.05", "finite-difference step of the base parameters (normalised coordinates)",
        [](CalibConfig& c, const toml::value& v) { c.fd_rel_step = as_num(v, "diagnosis.fd_rel_step"); range(c.fd_rel_step, 0, 0.5, "diagnosis.fd_rel_step", true); }},
       // ---- synthesize

@@ -1,9 +1,11 @@
 #include "dem/calib/diagnosis.hpp"
 
 #include <Eigen/Dense>
+#include <boost/math/distributions/students_t.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "dem/core/error.hpp"
@@ -144,6 +146,23 @@ int seeds_needed(const SeedFloor& f, double U, double target, int k_max) {
   for (int K = 1; K <= k_max; ++K)
     if (best_ratio(U, f.J(K)) <= target) return K;
   return 0;
+}
+
+PairedGain paired_gain(const std::vector<double>& J_null, const std::vector<double>& J_cand, double confidence) {
+  if (J_null.size() != J_cand.size()) throw InputError("paired_gain: the two models were evaluated at different seeds");
+  PairedGain g;
+  g.n = static_cast<int>(J_null.size());
+  g.confidence = confidence;
+  g.lower = -std::numeric_limits<double>::infinity();
+  if (g.n == 0) return g;
+  for (std::size_t s = 0; s < J_null.size(); ++s) g.mean += (J_null[s] - J_cand[s]) / g.n;
+  if (g.n < 2) return g;
+  double ss = 0;
+  for (std::size_t s = 0; s < J_null.size(); ++s) ss += std::pow(J_null[s] - J_cand[s] - g.mean, 2);
+  g.sd = std::sqrt(ss / (g.n - 1));
+  const boost::math::students_t t(g.n - 1);
+  g.lower = g.mean - boost::math::quantile(t, confidence) * g.sd / std::sqrt(static_cast<double>(g.n));
+  return g;
 }
 
 double penalty(int k, const NoiseModel& noise, const std::string& criterion) {

@@ -118,6 +118,21 @@ Confirmation Loop::confirm(SimRunner& run, const Model& base, Screening& S, cons
     cd.dchi2_conf = (C.ssr_null - cd.ssr_conf) * S.noise.n_eff / S.noise.n;
     cd.pen_conf = cd.dchi2_conf - penalty(static_cast<int>(cd.e->params.size()), S.noise, c.criterion);
   }
+  if (c.gate == "paired") {
+    // the paired gate: the null model and every refitted candidate at the fresh samples of
+    // diagnosis.noise_seeds (no parameter was fitted at them), the same samples for all
+    std::vector<Model> fresh = {C.null_model};
+    for (std::size_t k : C.confirmed) fresh.push_back(cands[k].point);
+    const std::vector<Eval> pf = evaluate(run, tests_, fresh, cal, c.noise_seeds, "confirm-fresh");
+    auto per_seed_J = [](const Eval& e) {
+      std::vector<double> j;
+      for (const auto& ps : e.per_seed) j.push_back(objective(ps));
+      return j;
+    };
+    C.J_null_fresh = per_seed_J(pf[0]);
+    for (std::size_t k = 0; k < C.confirmed.size(); ++k)
+      cands[C.confirmed[k]].paired = paired_gain(C.J_null_fresh, per_seed_J(pf[1 + k]), c.gate_confidence);
+  }
   return C;
 }
 

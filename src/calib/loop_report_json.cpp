@@ -170,6 +170,11 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   dg["confirmation"] = conf_traces;
   dg["whitened_ssr_base"] = ssr0;
   dg["criterion"] = c.criterion;
+  if (c.gate == "paired") {
+    dg["gate"] = c.gate;
+    dg["fresh_seeds"] = std::vector<double>(c.noise_seeds.begin(), c.noise_seeds.end());
+    dg["null_fresh_J"] = R.confirm.J_null_fresh;
+  }
   Json cj = Json::array();
   for (std::size_t r = 0; r < order.size(); ++r) {
     const Candidate& cd = cands[order[r]];
@@ -198,6 +203,16 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
       x["confirm_effect_off"] = cd.at_off;
       x["confirm_explained_share"] = explained_share(cd.J_conf, J_null, J_noise);
       if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
+      if (c.gate == "paired") {
+        Json pg = Json::object();
+        pg["seeds"] = cd.paired.n;
+        pg["mean_dJ"] = cd.paired.mean;
+        pg["sd_dJ"] = cd.paired.sd;
+        pg["lower_bound"] = cd.paired.n >= 2 ? Json(cd.paired.lower) : Json();
+        pg["confidence"] = cd.paired.confidence;
+        pg["resolved"] = cd.paired.resolved();
+        x["paired_gain"] = pg;
+      }
       if (cd.point.mu_prep) {  // mapping.remap_effects: its own tables and preparations
         x["density_tables"] = tables_json(cd.tables);
         x["mu_prep"] = *cd.point.mu_prep;

@@ -192,6 +192,20 @@ std::string report_markdown(const ReportContext& ctx, const LoopResult& R) {
        << (cd.confirmed ? num(cd.pen_conf, 4) : std::string("-")) << " | "
        << (cd.confirmed && !std::isnan(cd.J_heldout) ? fixed(cd.J_heldout, 4) : std::string("-")) << " |\n";
   }
+  if (c.gate == "paired") {
+    md << "\nPaired gate (diagnosis.gate = paired): the null model and each refitted candidate on the fresh samples of "
+          "diagnosis.noise_seeds (" << c.noise_seeds.size() << " seeds, no parameter fitted at them), the same samples for both; "
+          "dJ = J_null - J_candidate per seed, its mean, sd and one-sided " << fixed(100 * c.gate_confidence, 0)
+       << " % lower bound. A candidate passes when the lower bound is above 0 and it lowers J on the calibration seeds.\n\n";
+    md << "| effect | seeds | mean dJ | sd dJ | lower bound | passes |\n|---|---|---|---|---|---|\n";
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      const Candidate& cd = cands[order[r]];
+      if (!cd.confirmed) continue;
+      md << "| " << cd.e->name << " | " << cd.paired.n << " | " << fixed(cd.paired.mean, 4) << " | " << fixed(cd.paired.sd, 4)
+         << " | " << (cd.paired.n >= 2 ? fixed(cd.paired.lower, 4) : std::string("-")) << " | "
+         << (cd.at_off ? "no (effect off)" : (cd.paired.resolved() && cd.J_conf < J_null ? "yes" : "no")) << " |\n";
+    }
+  }
   if (!ctx.not_applicable.empty()) md << "\nNot applicable to this data: " << join(ctx.not_applicable, ", ") << ".\n";
   md << "\n**Verdict:** " << verdict << ".\n";
   md << "\n## Residual structure (base model, calibration tests)\n\n```\n" << residual_structure(ctx.tests, cal, E0.mean).dump(1) << "```\n";

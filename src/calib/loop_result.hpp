@@ -24,6 +24,7 @@ struct Candidate {
   bool from_probe = false;  ///< confirmed without a usable screen (no gain): its line runs at the probe
   bool at_off = false;      ///< its confirmed point has the effect off: a base-model point, never a winner
   Model point;
+  PairedGain paired;        ///< diagnosis.gate = paired: its improvement over the null model at the fresh seeds
   std::map<TableKey, DensityTable> tables;  ///< its own density tables (mapping.remap_effects), else empty
   Model tables_model;                       ///< the point they were measured at
 };
@@ -45,6 +46,7 @@ struct Confirmation {
   double J_null = 0, ssr_null = 0, J_null_heldout = NAN;
   Json traces = Json::array();
   std::vector<std::size_t> confirmed;  ///< indices into Screening::cands, in confirmation order
+  std::vector<double> J_null_fresh;    ///< diagnosis.gate = paired: the null model's J at each fresh seed
 };
 
 /// The diagnosis' answer: the winner (index into Screening::cands, -1 = none) and its sentence.

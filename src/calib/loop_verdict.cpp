@@ -3,7 +3,48 @@
 
 namespace dem::calib::loop {
 
+namespace {
+
+/// diagnosis.gate = paired: the winner lowers J on the calibration seeds and its improvement at the
+/// fresh seeds has a positive lower confidence bound; the largest mean improvement wins.
+Verdict paired_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c) {
+  Verdict v;
+  v.J_noise = J_noise;
+  v.beyond_noise = J_null > J_noise;
+  const std::size_t n = c.noise_seeds.size();
+  if (n < 2) {
+    v.text = "not resolvable at this budget: the paired gate compares each candidate with the null model at fresh "
+             "sample seeds and needs two diagnosis.noise_seeds or more (has " + std::to_string(n) + ")";
+    return v;
+  }
+  std::string seen;
+  for (std::size_t k = 0; k < cands.size(); ++k) {
+    const Candidate& cd = cands[k];
+    if (!cd.confirmed || cd.at_off) continue;
+    seen += (seen.empty() ? "" : ", ") + cd.e->name + " (dJ " + fixed(cd.paired.mean, 4) + " +- " + fixed(cd.paired.sd, 4) +
+            ", lower bound " + fixed(cd.paired.lower, 4) + (cd.J_conf < J_null ? "" : "; raises J on the calibration seeds") + ")";
+    if (!cd.paired.resolved() || !(cd.J_conf < J_null)) continue;
+    if (v.winner < 0 || cd.paired.mean > cands[static_cast<std::size_t>(v.winner)].paired.mean) v.winner = static_cast<int>(k);
+  }
+  const std::string conf = fixed(100 * c.gate_confidence, 0) + " %";
+  if (v.winner >= 0) {
+    const Candidate& w = cands[static_cast<std::size_t>(v.winner)];
+    v.text = "the residual points to '" + w.e->name + "' (" + w.e->title + "): at the " + std::to_string(n) +
+             " fresh seeds it lowers J by " + fixed(w.paired.mean, 4) + " +- " + fixed(w.paired.sd, 4) + " against the " +
+             (c.confirm_null ? "null refit" : "base model") + " (" + conf + " lower bound " + fixed(w.paired.lower, 4) +
+             " > 0), J " + fixed(J_null, 4) + " -> " + fixed(w.J_conf, 4) + " after its confirming recalibration";
+  } else {
+    v.text = "no effect is added (not resolved at this budget): no candidate's improvement over the null model at the " +
+             std::to_string(n) + " fresh seeds is beyond its scatter (" + conf + " lower bound <= 0)" +
+             (seen.empty() ? std::string() : ": " + seen);
+  }
+  return v;
+}
+
+}  // namespace
+
 Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c) {
+  if (c.gate == "paired") return paired_verdict(cands, J_null, J_noise, c);
   Verdict v;
   v.J_noise = J_noise;
   v.beyond_noise = J_null > J_noise;

@@ -17,6 +17,10 @@ namespace dem::calib::loop {
 /// step can lower that sum while J rises), explains diagnosis.min_explained of the residual beyond
 /// the noise, and does not end with its effect off. Without a winner the sentence names every
 /// candidate that beat the noise and why it was not added.
+/// With diagnosis.gate = paired the noise-only J does not gate: the winner lowers J on the
+/// calibration seeds and its paired improvement at the fresh seeds (Candidate::paired) has a
+/// positive lower confidence bound; the largest mean improvement wins. With fewer than two fresh
+/// seeds the verdict is "not resolvable at this budget".
 Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c);
 
 }  // namespace dem::calib::loop

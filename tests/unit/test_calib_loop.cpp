@@ -325,3 +325,37 @@ TEST(CalibLoopReport, CsvFilesCarryMeasuredValuesOnlyWhenAllowed) {
   EXPECT_EQ(cv[1], "cal1,calibration,start,q_over_sigma3,1,1,1.1");
   std::filesystem::remove_all(dir);
 }
+
+TEST(CalibLoopVerdict, ThePairedGateIsTheImprovementAtFreshSeedsBeyondItsOwnScatter) {
+  // J at three fresh seeds: the seeds scatter by 0.05 (shared by both models), the improvement by 0.002
+  const std::vector<double> null = {0.30, 0.25, 0.35}, cand = {0.28, 0.232, 0.329};
+  const PairedGain g = paired_gain(null, cand, 0.95);
+  EXPECT_EQ(g.n, 3);
+  const double m = (0.020 + 0.018 + 0.021) / 3;  // d = 0.020, 0.018, 0.021
+  EXPECT_NEAR(g.mean, m, 1e-12);
+  EXPECT_NEAR(g.sd, std::sqrt((std::pow(0.020 - m, 2) + std::pow(0.018 - m, 2) + std::pow(0.021 - m, 2)) / 2), 1e-12);
+  EXPECT_NEAR(g.lower, g.mean - 2.919985580 * g.sd / std::sqrt(3.0), 1e-9);  // t(0.95, 2 dof)
+  EXPECT_TRUE(g.resolved());
+  EXPECT_FALSE(paired_gain({0.30}, {0.20}, 0.95).resolved()) << "one seed has no scatter to judge by";
+  EXPECT_FALSE(paired_gain({0.30, 0.25}, {0.20, 0.27}, 0.95).resolved());
+  EXPECT_THROW(paired_gain({0.3, 0.2}, {0.1}, 0.95), InputError);
+
+  CalibConfig c;
+  c.gate = "paired";
+  c.noise_seeds = {2, 3, 4};
+  std::vector<Candidate> cs = {confirmed("cohesion", -5.0, 0.20), confirmed("stiffening", 1.0, 0.19)};
+  cs[0].paired = g;                                    // resolved, although its whitened gain is negative
+  cs[1].paired = paired_gain({0.30, 0.25, 0.35}, {0.25, 0.27, 0.30}, 0.95);  // larger mean, not resolved
+  // the null model's J (0.21) lies below the noise-only J (0.3): the noise gate adds nothing
+  EXPECT_EQ(decide_verdict(cs, 0.21, 0.30, CalibConfig()).winner, -1);
+  const Verdict v = decide_verdict(cs, 0.21, 0.30, c);
+  EXPECT_EQ(v.winner, 0);
+  EXPECT_NE(v.text.find("the residual points to 'cohesion'"), std::string::npos) << v.text;
+  cs[0].J_conf = 0.22;  // raises J on the calibration seeds: not the winner
+  const Verdict none = decide_verdict(cs, 0.21, 0.30, c);
+  EXPECT_EQ(none.winner, -1);
+  EXPECT_EQ(none.text.rfind("no effect is added (not resolved at this budget)", 0), 0u) << none.text;
+  EXPECT_NE(none.text.find("raises J on the calibration seeds"), std::string::npos) << none.text;
+  c.noise_seeds = {2};
+  EXPECT_EQ(decide_verdict(cs, 0.21, 0.30, c).text.rfind("not resolvable at this budget", 0), 0u);
+}

@@ -78,6 +78,12 @@ struct CalibConfig {
   /// (J_null^2 - J_noise^2): an effect that buys a few per cent of a misfit it does not explain is
   /// not "the effect the model lacks".
   double min_explained = 0.25;
+  /// The gate a candidate must pass to be added: "noise" (the null model's J above the noise-only J,
+  /// then the whitened, penalised gain over the null refit, diagnosis.min_explained) or "paired"
+  /// (its improvement in J over the null model at the fresh diagnosis.noise_seeds, with common
+  /// random numbers, beyond the scatter of that improvement across those seeds).
+  std::string gate = "noise";
+  double gate_confidence = 0.95;   ///< one-sided confidence of the paired gate's lower bound
   double fd_rel_step = 0.05;       ///< relative step of the base-parameter finite differences (normalised coords)
   // [synthesize]
   std::string syn_effect;                       ///< effect switched on in the synthetic data

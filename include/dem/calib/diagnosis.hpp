@@ -112,6 +112,20 @@ double best_ratio(double U, double F);
 /// specimens, a larger sample or a stronger effect are needed, not more seeds).
 int seeds_needed(const SeedFloor& f, double U, double target, int k_max = 1024);
 
+/// The paired gate: a candidate's improvement over the null model at sample seeds that neither was
+/// fitted at, with common random numbers (the same samples for both): d_s = J_null(s) - J_cand(s).
+/// lower = mean(d) - t sd(d) / sqrt(n), t the one-sided Student t quantile at `confidence` with
+/// n - 1 degrees of freedom. The seed scatter that both models share cancels in d_s, so the gate
+/// sees an improvement far smaller than the scatter of J itself.
+struct PairedGain {
+  int n = 0;               ///< seeds
+  double mean = 0, sd = 0; ///< of d_s (sd: n - 1 in the denominator; 0 for n = 1)
+  double lower = 0;        ///< the lower confidence bound (-inf for n < 2: nothing is resolved)
+  double confidence = 0;
+  bool resolved() const { return n >= 2 && lower > 0; }
+};
+PairedGain paired_gain(const std::vector<double>& J_null, const std::vector<double>& J_cand, double confidence);
+
 /// Whitened SSR, |r / sd|^2.
 double whitened_ssr(const std::vector<double>& r, const NoiseModel& noise);
 /// Parameter penalty of the criterion.
