@@ -11,6 +11,11 @@ namespace dem::calib::loop {
 class Core {
  public:
   Core(const Comm& world, CalibConfig cc, bool verbose) : world_(world), cc_(std::move(cc)), verbose_(verbose) {
+    if (cc_.ranks_per_sim > world.size())
+      throw InputError("run.ranks_per_sim = " + std::to_string(cc_.ranks_per_sim) + " needs " +
+                       std::to_string(cc_.ranks_per_sim) + " MPI ranks for one simulation; this job has " +
+                       std::to_string(world.size()) + " (start it with mpirun -n " + std::to_string(cc_.ranks_per_sim) +
+                       " or more, or lower run.ranks_per_sim)");
     base_ = cc_.base_solver_config();
   }
 

@@ -72,6 +72,9 @@ CONFIG_CASES = [
      ["unknown key 'isotropic.sigma0'; did you mean 'isotropic.sigma0_kPa'?"]),
     ("an integer key given 2.5 (--check)", "[calibration]\nmaxeval = 2.5\n", "check",
      ["'calibration.maxeval' must be an integer, got 2.5"]),
+    ("more ranks per simulation than the job has", '[run]\nranks_per_sim = 4\n', "run",
+     ["run.ranks_per_sim = 4 needs 4 MPI ranks", "this job has 1"]),
+    ("an unknown gate", '[diagnosis]\ngate = "strict"\n', "check", ["'diagnosis.gate' must be noise or paired"]),
 ]
 
 # accepted with a note: axial strain stepping back within the 0.1 % jitter tolerance (line 4) and
