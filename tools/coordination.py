@@ -18,6 +18,7 @@ import sys
 
 import h5py
 import numpy as np
+from report_io import emit
 
 
 def key_of(cfg, section, key):
@@ -126,11 +127,7 @@ def main(argv):
                  f"{r['Z_2Nc_over_Nb']:.2f} | {r['N0_frac']:.3f} | {r['N1_frac']:.4f} | {r['Z_with_walls']:.2f} | "
                  f"{r['Z_without_rattlers']:.2f} ({100 * r['rattler_frac']:.1f} % removed) | "
                  f"{r['Zm_overlap_gt_1e-3']:.2f} | {r['Zm_overlap_gt_1e-2']:.2f} | {sh} |")
-    text = "\n".join(L) + "\n"
-    if a.out:
-        open(a.out, "w").write(text)
-    print(text)
-    return 0
+    return emit(L, a.out)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ import h5py
 import numpy as np
 
 from scorecard_stats import NOT_RESOLVED, Z, all3, argmax_at, greater, in_sd, pooled_sd, spearman, trend, verdict, within
+from report_io import emit
 
 SHEAR = 4
 
@@ -544,11 +545,7 @@ def main(argv):
             P(text + "\n")
     for c in cards:
         P(c)
-    text = "\n".join(out) + "\n"
-    if a.out:
-        open(a.out, "w").write(text)
-    print(text)
-    return 0
+    return emit(out, a.out)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ claim "changes" when any of its verdicts differs between the scorecards.
 import argparse
 import os
 import sys
+from report_io import emit
 
 
 def read_summary(path):
@@ -69,11 +70,7 @@ def main(argv):
         out.append(f"| {claim} | {paper} | " + " | ".join(x for v in verdicts for x in v) + f" | {'**yes**' if differs else 'no'} | "
                    + " | ".join(g["measured"] if g else "" for g in got) + " |")
     out.append(f"\n{len(changed)} of {len(order)} claims change: {', '.join(changed) if changed else 'none'}.\n")
-    text = "\n".join(out) + "\n"
-    if a.out:
-        open(a.out, "w").write(text)
-    print(text)
-    return 0
+    return emit(out, a.out)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from scorecard_stats import pooled_sd
+from report_io import emit
 
 COLUMNS = [("phi_p_deg", "phi_p [deg]"), ("eps1_peak_pct", "eps1 at peak [%]"), ("softening_pct", "softening [%]"),
            ("porosity_0", "porosity at start"), ("Zm_0", "Zm at start"), ("Zm_end", "Zm at 15 %"),
@@ -68,11 +69,7 @@ def main(argv):
         for rc in sorted({k[0] for k in reps}):
             pooled.append(f"RC {rc:g} %: {fmt(pooled_sd([[fl(r[col]) for r in rs] for (c, _), rs in reps.items() if c == rc]), 3)}")
         out.append("\nPooled sd: " + "; ".join(pooled) + ".\n")
-    text = "\n".join(out) + "\n"
-    if a.out:
-        open(a.out, "w").write(text)
-    print(text)
-    return 0
+    return emit(out, a.out)
 
 
 if __name__ == "__main__":

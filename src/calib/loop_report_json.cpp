@@ -6,23 +6,14 @@
 namespace dem::calib::loop {
 
 Json report_json(const ReportContext& ctx, const LoopResult& R) {
+  const NoiseModel& noise = R.screen.noise;
+  const Eval& E0 = R.screen.base;
   const CalibConfig& c = ctx.c;
   const Candidate* winner = R.winner();
   const auto& tables = R.tables;
-  const auto& tables_start = R.tables_start;
-  const auto& final_tables = R.recal.final_tables;
-  const Model& final_tables_model = R.recal.final_tables_model;
-  const std::vector<int>& cal = R.cal;
-  const std::vector<int>& val = R.val;
-  const std::vector<Eval>& ecal = R.ecal;
-  const std::vector<Eval>& evalv = R.evalv;
-  const std::vector<Model>& models = R.models;
-  const std::vector<double>& mu_start = R.mu_start;
   const Json& traces = R.traces;
   const Json& traces2 = R.recal.traces;
   const Json& conf_traces = R.confirm.traces;
-  const NoiseModel& noise = R.screen.noise;
-  const Eval& E0 = R.screen.base;
   const double ssr0 = R.screen.ssr_base;
   const std::vector<Candidate>& cands = R.screen.cands;
   const std::vector<std::size_t>& order = R.screen.order;
@@ -60,9 +51,9 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   sj["iso_epsv_pct"] = ctx.scales.e;
   rep["scales"] = sj;
   rep["density_tables"] = tables_json(tables);
-  rep["mapping_model"] = final_tables_model.json();  // where the final model's tables are measured
-  if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(tables_start);
-  if (!final_tables.empty()) rep["density_tables_final"] = tables_json(final_tables);
+  rep["mapping_model"] = R.recal.final_tables_model.json();  // where the final model's tables are measured
+  if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(R.tables_start);
+  if (!R.recal.final_tables.empty()) rep["density_tables_final"] = tables_json(R.recal.final_tables);
   if (winner && winner->e->kind == EffectKind::State) {
     // a state effect prepares with tables measured at the final model's own point (Core::state_preparations)
     const Core::StateTables st = R.final_state;
@@ -71,8 +62,8 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
     fs["outside_dem_range"] = st.clamped;
     Json per = Json::array();
     for (std::size_t k = 0; k < 2; ++k) {
-      const std::vector<int>& ids = k == 0 ? cal : val;
-      const std::vector<Eval>& ev = k == 0 ? ecal : evalv;
+      const std::vector<int>& ids = k == 0 ? R.cal : R.val;
+      const std::vector<Eval>& ev = k == 0 ? R.ecal : R.evalv;
       for (std::size_t t = 0; t < ids.size() && !ev.empty(); ++t) {
         const TestInfo& ti = ctx.tests[ids[t]];
         const SimResult& sr = ev.back().sim(t, 0);
@@ -104,7 +95,7 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
     x["Dr_lab_pct"] = t.Dr_lab;
     x["Dr_defaulted"] = t.Dr_default;
     x["mu_prep"] = t.mu_prep;
-    if (c.remap) x["mu_prep_at_start_parameters"] = mu_start[i];
+    if (c.remap) x["mu_prep_at_start_parameters"] = R.mu_start[i];
     x["Dr_outside_dem_range"] = t.clamped;
     if (t.lab->strain_rate_pct_per_min) x["strain_rate_pct_per_min"] = *t.lab->strain_rate_pct_per_min;
     if (t.rate_factor != 1.0) x["rate_factor"] = t.rate_factor;
@@ -113,8 +104,8 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
       x["box_mm"] = box_for_slenderness(ctx.solver.get_list("sample.box_mm"), *t.lab->h_over_d);
     }
     // what the DEM reached (first calibration seed of the base model)
-    const std::vector<Eval>& ev = t.cal ? ecal : evalv;
-    const std::vector<int>& ids = t.cal ? cal : val;
+    const std::vector<Eval>& ev = t.cal ? R.ecal : R.evalv;
+    const std::vector<int>& ids = t.cal ? R.cal : R.val;
     for (std::size_t k = 0; k < ids.size(); ++k)
       if (ids[k] == static_cast<int>(i) && !ev.empty()) {
         const SimResult* s = &ev[1].sim(k, 0);
@@ -128,22 +119,22 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   rep["tests"] = tj;
   rep["calibration"] = traces;
   Json params = Json::object();
-  for (std::size_t k = 0; k < models.size(); ++k) params[mnames[k]] = models[k].json();
+  for (std::size_t k = 0; k < R.models.size(); ++k) params[mnames[k]] = R.models[k].json();
   rep["parameters"] = params;
   Json errs = Json::object();
-  for (std::size_t k = 0; k < models.size(); ++k) {
+  for (std::size_t k = 0; k < R.models.size(); ++k) {
     Json e = Json::object();
-    e["calibration_J"] = ecal[k].J;
+    e["calibration_J"] = R.ecal[k].J;
     Json ct = Json::array();
-    for (std::size_t t = 0; t < cal.size(); ++t) ct.push_back(residual_json(ctx.tests[cal[t]], ecal[k].mean[t]));
+    for (std::size_t t = 0; t < R.cal.size(); ++t) ct.push_back(residual_json(ctx.tests[R.cal[t]], R.ecal[k].mean[t]));
     e["calibration_tests"] = ct;
-    e["calibration_structure"] = residual_structure(ctx.tests, cal, ecal[k].mean);
-    if (!val.empty()) {
-      e["validation_J"] = evalv[k].J;
+    e["calibration_structure"] = residual_structure(ctx.tests, R.cal, R.ecal[k].mean);
+    if (!R.val.empty()) {
+      e["validation_J"] = R.evalv[k].J;
       Json vt = Json::array();
-      for (std::size_t t = 0; t < val.size(); ++t) vt.push_back(residual_json(ctx.tests[val[t]], evalv[k].mean[t]));
+      for (std::size_t t = 0; t < R.val.size(); ++t) vt.push_back(residual_json(ctx.tests[R.val[t]], R.evalv[k].mean[t]));
       e["validation_tests"] = vt;
-      e["validation_structure"] = residual_structure(ctx.tests, val, evalv[k].mean);
+      e["validation_structure"] = residual_structure(ctx.tests, R.val, R.evalv[k].mean);
     }
     errs[mnames[k]] = e;
   }
@@ -224,7 +215,7 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   dg["not_applicable"] = ctx.not_applicable;
   dg["winner"] = winner ? Json(winner->e->name) : Json();
   dg["verdict"] = verdict;
-  dg["structure_base"] = residual_structure(ctx.tests, cal, E0.mean);
+  dg["structure_base"] = residual_structure(ctx.tests, R.cal, E0.mean);
   rep["diagnosis"] = dg;
   rep["recalibration"] = traces2;
   Json rt = Json::object();
