@@ -6,22 +6,8 @@
 namespace dem::calib::loop {
 
 Json report_json(const ReportContext& ctx, const LoopResult& R) {
-  const NoiseModel& noise = R.screen.noise;
-  const Eval& E0 = R.screen.base;
   const CalibConfig& c = ctx.c;
-  const Candidate* winner = R.winner();
-  const auto& tables = R.tables;
-  const Json& traces = R.traces;
-  const Json& traces2 = R.recal.traces;
-  const Json& conf_traces = R.confirm.traces;
-  const double ssr0 = R.screen.ssr_base;
-  const std::vector<Candidate>& cands = R.screen.cands;
-  const std::vector<std::size_t>& order = R.screen.order;
-  const Model& null_model = R.confirm.null_model;
-  const double J_null = R.confirm.J_null, ssr_null = R.confirm.ssr_null, J_null_heldout = R.confirm.J_null_heldout;
-  const double J_noise = R.verdict.J_noise;
-  const std::string& verdict = R.verdict.text;
-  const char* const* mnames = kModelNames;
+  const Candidate* w = R.winner();
   Json rep = Json::object();
   rep["tool"] = "dem_calibrate";
   rep["command"] = ctx.o.command_line;
@@ -50,11 +36,11 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   sj["epsv_pct"] = ctx.scales.v;
   sj["iso_epsv_pct"] = ctx.scales.e;
   rep["scales"] = sj;
-  rep["density_tables"] = tables_json(tables);
+  rep["density_tables"] = tables_json(R.tables);
   rep["mapping_model"] = R.recal.final_tables_model.json();  // where the final model's tables are measured
   if (c.remap) rep["density_tables_at_start_parameters"] = tables_json(R.tables_start);
   if (!R.recal.final_tables.empty()) rep["density_tables_final"] = tables_json(R.recal.final_tables);
-  if (winner && winner->e->kind == EffectKind::State) {
+  if (w && w->e->kind == EffectKind::State) {
     // a state effect prepares with tables measured at the final model's own point (Core::state_preparations)
     const Core::StateTables st = R.final_state;
     Json fs = Json::object();
@@ -110,16 +96,16 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
       if (ids[k] == static_cast<int>(i) && !ev.empty()) {
         const SimResult* s = &ev[1].sim(k, 0);
         x["e_dem"] = s->e_iso;
-        x["Dr_dem_pct"] = tables.at(t.table_key()).Dr_of(s->e_iso);
+        x["Dr_dem_pct"] = R.tables.at(t.table_key()).Dr_of(s->e_iso);
         x["n_particles"] = s->n_particles;
         x["inertial_number_mean"] = s->inertial_number;
       }
     tj.push_back(x);
   }
   rep["tests"] = tj;
-  rep["calibration"] = traces;
+  rep["calibration"] = R.traces;
   Json params = Json::object();
-  for (std::size_t k = 0; k < R.models.size(); ++k) params[mnames[k]] = R.models[k].json();
+  for (std::size_t k = 0; k < R.models.size(); ++k) params[kModelNames[k]] = R.models[k].json();
   rep["parameters"] = params;
   Json errs = Json::object();
   for (std::size_t k = 0; k < R.models.size(); ++k) {
@@ -136,30 +122,30 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
       e["validation_tests"] = vt;
       e["validation_structure"] = residual_structure(ctx.tests, R.val, R.evalv[k].mean);
     }
-    errs[mnames[k]] = e;
+    errs[kModelNames[k]] = e;
   }
   rep["errors"] = errs;
   Json dg = Json::object();
   Json nz = Json::object();
-  nz["n_elements"] = noise.n;
-  nz["n_eff"] = noise.n_eff;
-  nz["seeds"] = noise.n_seeds;
-  nz["noise_J"] = std::sqrt(noise.noise_ssr());
-  nz["block_sd"] = noise.block_sd;
-  nz["block_rho"] = noise.block_rho;
+  nz["n_elements"] = R.screen.noise.n;
+  nz["n_eff"] = R.screen.noise.n_eff;
+  nz["seeds"] = R.screen.noise.n_seeds;
+  nz["noise_J"] = std::sqrt(R.screen.noise.noise_ssr());
+  nz["block_sd"] = R.screen.noise.block_sd;
+  nz["block_rho"] = R.screen.noise.block_rho;
   dg["noise"] = nz;
-  dg["J_base"] = E0.J;
+  dg["J_base"] = R.screen.base.J;
   // the lowest final / base ratio the seed scatter allows: a model without error scores ~ the noise-only J
-  dg["floor_ratio"] = J_null > 0 ? Json(std::sqrt(noise.noise_ssr()) / J_null) : Json();
+  dg["floor_ratio"] = R.confirm.J_null > 0 ? Json(std::sqrt(R.screen.noise.noise_ssr()) / R.confirm.J_null) : Json();
   Json nr = Json::object();
   nr["enabled"] = c.confirm_null;
-  nr["J"] = J_null;
-  nr["whitened_ssr"] = ssr_null;
-  if (!std::isnan(J_null_heldout)) nr["heldout_J"] = J_null_heldout;
-  nr["point"] = null_model.json();
+  nr["J"] = R.confirm.J_null;
+  nr["whitened_ssr"] = R.confirm.ssr_null;
+  if (!std::isnan(R.confirm.J_null_heldout)) nr["heldout_J"] = R.confirm.J_null_heldout;
+  nr["point"] = R.confirm.null_model.json();
   dg["null_refit"] = nr;
-  dg["confirmation"] = conf_traces;
-  dg["whitened_ssr_base"] = ssr0;
+  dg["confirmation"] = R.confirm.traces;
+  dg["whitened_ssr_base"] = R.screen.ssr_base;
   dg["criterion"] = c.criterion;
   if (c.gate == "paired") {
     dg["gate"] = c.gate;
@@ -167,8 +153,8 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
     dg["null_fresh_J"] = R.confirm.J_null_fresh;
   }
   Json cj = Json::array();
-  for (std::size_t r = 0; r < order.size(); ++r) {
-    const Candidate& cd = cands[order[r]];
+  for (std::size_t r = 0; r < R.screen.order.size(); ++r) {
+    const Candidate& cd = R.screen.cands[R.screen.order[r]];
     Json x = Json::object();
     x["rank_screen"] = static_cast<int>(r + 1);
     x["effect"] = cd.e->name;
@@ -192,7 +178,7 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
       x["confirm_line_step"] = cd.step_line;
       x["confirm_line_from_probe"] = cd.from_probe;
       x["confirm_effect_off"] = cd.at_off;
-      x["confirm_explained_share"] = explained_share(cd.J_conf, J_null, J_noise);
+      x["confirm_explained_share"] = explained_share(cd.J_conf, R.confirm.J_null, R.verdict.J_noise);
       if (!std::isnan(cd.J_heldout)) x["confirm_heldout_J"] = cd.J_heldout;
       if (c.gate == "paired") {
         Json pg = Json::object();
@@ -213,11 +199,11 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   }
   dg["candidates"] = cj;
   dg["not_applicable"] = ctx.not_applicable;
-  dg["winner"] = winner ? Json(winner->e->name) : Json();
-  dg["verdict"] = verdict;
-  dg["structure_base"] = residual_structure(ctx.tests, R.cal, E0.mean);
+  dg["winner"] = w ? Json(w->e->name) : Json();
+  dg["verdict"] = R.verdict.text;
+  dg["structure_base"] = residual_structure(ctx.tests, R.cal, R.screen.base.mean);
   rep["diagnosis"] = dg;
-  rep["recalibration"] = traces2;
+  rep["recalibration"] = R.recal.traces;
   Json rt = Json::object();
   rt["simulations_run"] = R.runtime.n_run;
   rt["simulations_cached"] = R.runtime.n_cached;
