@@ -281,8 +281,11 @@ def card(D, P, S):
     S["M4"] = "phi_p at b = 0 [deg]: " + ", ".join(f"RC {rc:g}: {fmt(D.value(rc, 0.0, 'phi_p_deg'))}" for rc in D.rcs)
     S["M4all"] = (f"all three parts hold at {sum(1 for f in f_all if f)} of {len(f_all)} b values"
                   + (f", not resolved at {sum(1 for f in f_all if f is None)}" if None in f_all else ""))
-    if math.isfinite(D.sd(None, "phi_p_deg")):
-        S["M4"] += "; seed sd " + ", ".join(f"RC {rc:g}: {fmt(D.sd(rc, 'phi_p_deg'), 2)}" for rc in D.rcs)
+    if math.isfinite(D.sd(None, "phi_p_deg")) and all(rc in D.rcs for rc in (0.0, 10.0, 30.0)):
+        v = [D.value(rc, 0.0, "phi_p_deg") for rc in (0.0, 10.0, 30.0)]
+        sd = [D.sd(rc, "phi_p_deg") for rc in (0.0, 10.0, 30.0)]
+        S["M4"] += (f"; 0 -> 10 %: {fmt(v[1] - v[0], 2)}{in_sd(v[1] - v[0], math.hypot(sd[0], sd[1]))}, "
+                    f"10 -> 30 %: {fmt(v[2] - v[1], 2)}{in_sd(v[2] - v[1], math.hypot(sd[1], sd[2]))}")
     P(f"\n**verdict: at b = 0 {V['M4']}; at each b {V['M4all']}**\n")
 
     # ---- micro
@@ -304,7 +307,8 @@ def card(D, P, S):
     V["Z1c"] = verdict([greater(z30, z10, D.sd(30.0, "Zm_end") / math.sqrt(n_b), D.sd(10.0, "Zm_end") / math.sqrt(n_b))])
     S["Z1a"] = "Zm at the start of shearing: " + ", ".join(f"RC {rc:g}: {fmt(z)}" for rc, z in zip(D.rcs, z0))
     S["Z1b"] = "rho_s(Zm(15 %), b): " + "; ".join(f"RC {rc:g}: {fmt(spearman(*D.series(rc, 'Zm_end')), 2)}" for rc in D.rcs)
-    S["Z1c"] = f"mean Zm(15 %): RC 30: {fmt(z30)}, RC 10: {fmt(z10)}"
+    S["Z1c"] = (f"mean Zm(15 %): RC 30: {fmt(z30)}, RC 10: {fmt(z10)}"
+                + in_sd(z30 - z10, math.hypot(D.sd(30.0, "Zm_end"), D.sd(10.0, "Zm_end")) / math.sqrt(n_b)))
     P(f"\nRules: initial |Zm - 4| < 0.3; rho_s(Zm(15 %), b) > 0.5 per RC; mean Zm(15 %) at 30 % > at 10 %. "
       f"**verdict: start near 4.0 {V['Z1a']} (measured {', '.join(fmt(z) for z in z0)}); rises with b {V['Z1b']}; "
       f"30 % > 10 % {V['Z1c']} ({fmt(z30)} vs {fmt(z10)})**\n")
@@ -370,14 +374,16 @@ def card(D, P, S):
             (f_rs10 if rc == 10 else f_rs30).append(greater(d, 0.02, sd) if rc == 10 else within(d, 0.0, 0.03, sd))
     V["S1ss"], V["S1rr"], V["S1rs10"], V["S1rs30"] = verdict(f_ss), verdict(f_rr), verdict(f_rs10), verdict(f_rs30)
     if d_ss:
-        S["S1ss"] = f"ss - overall at 15 %: {fmt(min(d_ss), 2)} to {fmt(max(d_ss), 2)}"
+        S["S1ss"] = (f"ss - overall at 15 %: {fmt(min(d_ss), 2)} to {fmt(max(d_ss), 2)}" +
+                     (f" (seed sd {fmt(D.sd(None, ss_minus_all), 2)})" if math.isfinite(D.sd(None, ss_minus_all)) else ""))
     rr_ok = [x for x in v_rr if not math.isnan(x[0])]
     if rr_ok:
         S["S1rr"] = (f"rr strong ratio: min over shearing {fmt(min(x[0] for x in rr_ok), 2)} to {fmt(max(x[0] for x in rr_ok), 2)}, "
                      f"mean {fmt(min(x[1] for x in rr_ok), 2)} to {fmt(max(x[1] for x in rr_ok), 2)}")
     for rc, k in ((10.0, "S1rs10"), (30.0, "S1rs30")):
         if d_rs.get(rc):
-            S[k] = f"rs - overall at 15 %: {fmt(min(d_rs[rc]), 2)} to {fmt(max(d_rs[rc]), 2)}"
+            S[k] = (f"rs - overall at 15 %: {fmt(min(d_rs[rc]), 2)} to {fmt(max(d_rs[rc]), 2)}" +
+                    (f" (seed sd {fmt(D.sd(rc, rs_minus_all), 2)})" if math.isfinite(D.sd(rc, rs_minus_all)) else ""))
     P(f"\nRules per mixture test: |ss - overall| < 0.03; min rr over shearing >= 0.8; RC 10: rs - overall > 0.02; "
       f"RC 30: |rs - overall| < 0.03. **verdict: ss ~ overall {V['S1ss']}; rr >= 0.8 {V['S1rr']}; "
       f"rs > overall at 10 % {V['S1rs10']}; rs ~ overall at 30 % {V['S1rs30']}**\n")
@@ -443,6 +449,9 @@ def card(D, P, S):
     S["N1b"] = "rho_s(<fn>(15 %), b): " + "; ".join(f"RC {rc:g}: {fmt(spearman(*D.series(rc, 'mean_fn_end_N')), 2)}" for rc in D.rcs)
     S["N1rc"] = f"<fn>(0 %) < <fn>(10 %) < <fn>(30 %) at {sum(1 for f in f_rc if f)} of {len(f_rc)} b values; b = 0: " + ", ".join(
         f"{fmt(D.value(rc, 0.0, 'mean_fn_end_N'))} N" for rc in D.rcs)
+    if None in f_rc:
+        S["N1rc"] += f"; not resolved at {sum(1 for f in f_rc if f is None)} b values (seed sd " + ", ".join(
+            f"RC {rc:g}: {fmt(D.sd(rc, 'mean_fn_end_N'), 2)} N" for rc in D.rcs) + ")"
     P(f"\n**verdict: rises with b {V['N1b']}; rises with RC {V['N1rc']}**\n")
 
     P("### P0 preparation: porosity / void ratio at the start of shearing, particle counts, overlaps")
