@@ -7,8 +7,9 @@ usage: /usr/bin/python3 tools/scorecard.py SWEEPDIR [MORE_SWEEPDIRS (replicate s
            [--sigma3 100 200] [--notes NOTES.md] [--title TEXT] [--replace VARIANT_SWEEP ...]
            [--scatter-sigma3 S]
 
---replace: a variant's tests (e.g. another rubber modulus) stand in for the tests of the same
-(RC, b, sigma3, seed) of the other sweeps; the cells the variant does not hold keep theirs.
+--replace: a variant's tests (e.g. another rubber modulus) stand in for every test of the same
+(RC, sigma3) series of the other sweeps; the series the variant does not hold keep theirs. The
+seed scatter still comes from the replicates of the other sweeps (the variant has none).
 
 The output: a summary table (claim, verdict per sigma3, the measured numbers in short), then the
 discussion from NOTES.md (one '## CLAIM' section each: how far off and the likely cause; written
@@ -57,16 +58,17 @@ class Data:
                 r["_dir"] = os.path.join(sw, r["test"])
                 rows.append(r)
 
-        def cell(r):
-            return tuple(fl(r[k]) for k in ("RC_pct", "b", "sigma3_kPa", "seed"))
+        def series(r):
+            return fl(r["RC_pct"]), fl(r["sigma3_kPa"])
 
+        measured = [r for r in rows if r["status"] == "complete"]
         for sw in replace:
             new = []
             for r in csv.DictReader(open(os.path.join(sw, "summary", "summary.csv"))):
                 r["_dir"] = os.path.join(sw, r["test"])
                 new.append(r)
-            cells = {cell(r) for r in new if r["status"] == "complete"}
-            rows = [r for r in rows if cell(r) not in cells] + new
+            held = {series(r) for r in new if r["status"] == "complete"}
+            rows = [r for r in rows if series(r) not in held] + new
         self.all = [r for r in rows if r["status"] == "complete"]
         self.rows = [r for r in self.all if fl(r["sigma3_kPa"]) == sigma3]
         self.sigma3 = sigma3
@@ -74,7 +76,8 @@ class Data:
         self.bs = sorted({fl(r["b"]) for r in self.rows})
         self.seed0 = fl(next((r["seed"] for r in self.rows if r["_dir"].startswith(self.sweep + os.sep)), 1))
         s3 = sigma3 if scatter_sigma3 is None else scatter_sigma3
-        self.scatter_rows = [r for r in self.all if fl(r["sigma3_kPa"]) == s3]
+        # the replicates of the other sweeps give the scatter, also of a series a variant replaces
+        self.scatter_rows = [r for r in measured if fl(r["sigma3_kPa"]) == s3]
         self.scatter_sigma3 = s3
         self._sd = {}
 
@@ -495,7 +498,7 @@ def main(argv):
     ap.add_argument("--notes", help="markdown with one '## KEY' section per claim: the discussion (causes) "
                                     "printed with the summary table")
     ap.add_argument("--title", default="Reproduction scorecard")
-    ap.add_argument("--replace", nargs="+", default=[], help="variant sweeps whose tests replace the same cells")
+    ap.add_argument("--replace", nargs="+", default=[], help="variant sweeps whose tests replace the same (RC, sigma3) series")
     ap.add_argument("--scatter-sigma3", type=float, help="judge every card against the replicate seeds at this "
                                                           "sigma3 (default: each card's own)")
     a = ap.parse_args(argv)
