@@ -220,6 +220,17 @@ ScreenResult screen_effect(const std::vector<double>& r0, const std::vector<std:
   }
   out.dchi2 = out.gain * noise.n_eff / std::max(1, noise.n);
   out.penalised = out.dchi2 - penalty(k, noise, criterion);
+  out.signal_ssr = se.squaredNorm();
+  out.free_ssr = ss;
+  return out;
+}
+
+Separability separability(const ScreenResult& s, double delta, const NoiseModel& noise, int k, const std::string& criterion) {
+  Separability out;
+  out.share = s.signal_ssr > 0 ? s.free_ssr / s.signal_ssr : 0.0;
+  out.dchi2 = delta * delta * s.free_ssr * noise.n_eff / std::max(1, noise.n);
+  const double pen = penalty(k, noise, criterion);
+  out.verdict = out.dchi2 > pen + kSeparableMargin ? "separable" : (out.dchi2 > pen ? "weakly separable" : "not separable");
   return out;
 }
 

@@ -168,6 +168,11 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
     x["screen_penalised"] = cd.s.penalised;
     x["screen_delta_e"] = cd.s.delta_e;
     x["wrong_sign"] = cd.s.wrong_sign;
+    Json sj = Json::object();
+    sj["share_not_absorbed"] = cd.sep.share;
+    sj["dchi2_at_probe"] = cd.sep.dchi2;
+    sj["verdict"] = cd.sep.verdict;
+    x["separability"] = sj;
     x["confirmed"] = cd.confirmed;
     if (cd.confirmed) {
       x["confirm_J"] = cd.J_conf;

@@ -198,6 +198,16 @@ void md_diagnosis(std::ostream& md, const ReportContext& ctx, const LoopResult& 
          << (cd.at_off ? "no (effect off)" : (cd.paired.resolved() && cd.J_conf < R.confirm.J_null ? "yes" : "no")) << " |\n";
     }
   }
+  md << "\nIdentifiability from these tests: each candidate at its probe size, the share of its whitened signature that "
+        "no refit of the base parameters absorbs, and that part in noise units (d chi2 = probe^2 |P W s|^2 n_eff / n). "
+        "Separable: d chi2 above the " << c.criterion << " penalty by " << num(kSeparableMargin) << "; weakly: above the penalty; "
+        "not separable: the base parameters stand in for it.\n\n"
+        "| effect | probe | share not absorbed | d chi2 at the probe | verdict |\n|---|---|---|---|---|\n";
+  for (std::size_t r = 0; r < R.screen.order.size(); ++r) {
+    const Candidate& cd = R.screen.cands[R.screen.order[r]];
+    md << "| " << cd.e->name << " | " << cd.e->params[0].name << " = " << num(cd.e->params[0].probe, 3) << " | "
+       << fixed(100 * cd.sep.share, 1) << " % | " << num(cd.sep.dchi2, 4) << " | " << cd.sep.verdict << " |\n";
+  }
   if (!ctx.not_applicable.empty()) md << "\nNot applicable to this data: " << join(ctx.not_applicable, ", ") << ".\n";
   md << "\n**Verdict:** " << R.verdict.text << ".\n";
 }

@@ -17,6 +17,7 @@ namespace dem::calib::loop {
 struct Candidate {
   const Effect* e = nullptr;
   ScreenResult s;
+  Separability sep;         ///< what these tests let the loop see of it beyond the base parameters
   bool confirmed = false;
   double J_conf = 0, ssr_conf = 0, dchi2_conf = 0, pen_conf = -1e300;
   double J_line = NAN, step_line = NAN;  ///< best point of the Gauss-Newton line and its step factor

@@ -67,6 +67,7 @@ Screening Loop::screen(SimRunner& run, const Model& base, const std::vector<int>
     cd.e = e;
     cd.s = screen_effect(r0, Jb, s, p.lo - p.off, p.hi - p.off, p.discrete, S.noise, static_cast<int>(e->params.size()),
                          c.criterion);
+    cd.sep = separability(cd.s, probe[k], S.noise, static_cast<int>(e->params.size()), c.criterion);
     S.cands.push_back(cd);
   }
   S.order.resize(S.cands.size());

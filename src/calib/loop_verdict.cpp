@@ -5,6 +5,19 @@ namespace dem::calib::loop {
 
 namespace {
 
+/// Without a winner: the candidates these tests cannot tell from the base parameters (Candidate::sep),
+/// so that "no effect" is not read as "none of these effects": "" when every one is separable.
+std::string separability_note(const std::vector<Candidate>& cands) {
+  std::string no, weak;
+  for (const auto& cd : cands) {
+    if (cd.sep.verdict == "not separable") no += (no.empty() ? "" : ", ") + cd.e->name;
+    if (cd.sep.verdict == "weakly separable") weak += (weak.empty() ? "" : ", ") + cd.e->name;
+  }
+  if (no.empty() && weak.empty()) return "";
+  return std::string("; from these tests") + (no.empty() ? "" : " not separable from the base parameters: " + no) +
+         (!no.empty() && !weak.empty() ? ";" : "") + (weak.empty() ? "" : " weakly separable: " + weak);
+}
+
 /// diagnosis.gate = paired: the winner lowers J on the calibration seeds and its improvement at the
 /// fresh seeds has a positive lower confidence bound; the largest mean improvement wins.
 Verdict paired_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c) {
@@ -36,7 +49,7 @@ Verdict paired_verdict(const std::vector<Candidate>& cands, double J_null, doubl
   } else {
     v.text = "no effect is added (not resolved at this budget): no candidate's improvement over the null model at the " +
              std::to_string(n) + " fresh seeds is beyond its scatter (" + conf + " lower bound <= 0)" +
-             (seen.empty() ? std::string() : ": " + seen);
+             (seen.empty() ? std::string() : ": " + seen) + separability_note(cands);
   }
   return v;
 }
@@ -77,6 +90,7 @@ Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, doubl
     if (!raised.empty())
       v.text += std::string(small.empty() ? "" : "; ") + raised + " lowered the noise-whitened residual but raised J";
   }
+  if (v.winner < 0) v.text += separability_note(cands);
   return v;
 }
 

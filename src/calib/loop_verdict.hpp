@@ -21,6 +21,8 @@ namespace dem::calib::loop {
 /// calibration seeds and its paired improvement at the fresh seeds (Candidate::paired) has a
 /// positive lower confidence bound; the largest mean improvement wins. With fewer than two fresh
 /// seeds the verdict is "not resolvable at this budget".
+/// Without a winner the sentence also names the candidates these tests cannot separate from the
+/// base parameters (Candidate::sep): "no effect" is then not "none of these effects".
 Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c);
 
 }  // namespace dem::calib::loop

@@ -359,3 +359,42 @@ TEST(CalibLoopVerdict, ThePairedGateIsTheImprovementAtFreshSeedsBeyondItsOwnScat
   c.noise_seeds = {2};
   EXPECT_EQ(decide_verdict(cs, 0.21, 0.30, c).text.rfind("not resolvable at this budget", 0), 0u);
 }
+
+TEST(CalibLoopVerdict, WithoutAWinnerTheCandidatesTheseTestsCannotSeparateAreNamed) {
+  // two base directions; the effect "a" lies in their span (absorbed), "b" half outside it
+  NoiseModel noise;
+  noise.n = 4;
+  noise.n_eff = 4;
+  noise.n_seeds = 2;
+  noise.sd.assign(4, 0.1);
+  const std::vector<std::vector<double>> Jb = {{1, 0, 0, 0}, {0, 1, 0, 0}};
+  const std::vector<double> r0 = {0.01, 0.0, 0.0, 0.0};
+  const ScreenResult sa = screen_effect(r0, Jb, {0.3, -0.2, 0, 0}, 0, 1, false, noise, 1, "aic");
+  const ScreenResult sb = screen_effect(r0, Jb, {0.3, 0.0, 0.3, 0}, 0, 1, false, noise, 1, "aic");
+  EXPECT_NEAR(sa.signal_ssr, (0.09 + 0.04) / 0.01, 1e-9);
+  EXPECT_NEAR(sa.free_ssr, 0.0, 1e-9);
+  EXPECT_NEAR(sb.free_ssr, 0.09 / 0.01, 1e-9);
+  const Separability pa = separability(sa, 1.0, noise, 1, "aic");
+  const Separability pb = separability(sb, 1.0, noise, 1, "aic");  // dchi2 = 9: above the penalty 2, not by 9
+  const Separability pc = separability(sb, 2.0, noise, 1, "aic");  // dchi2 = 36
+  EXPECT_EQ(pa.verdict, "not separable");
+  EXPECT_NEAR(pb.share, 0.5, 1e-9);
+  EXPECT_NEAR(pb.dchi2, 9.0, 1e-9);
+  EXPECT_EQ(pb.verdict, "weakly separable");
+  EXPECT_EQ(pc.verdict, "separable");
+
+  std::vector<Candidate> cs = {confirmed("cohesion", -1.0, 0.31), confirmed("platen", -2.0, 0.32), confirmed("hertz", -3.0, 0.33)};
+  cs[0].sep = pa;
+  cs[1].sep = pb;
+  cs[2].sep = pc;
+  const Verdict v = decide_verdict(cs, 0.30, 0.10, CalibConfig());
+  EXPECT_EQ(v.winner, -1);
+  EXPECT_NE(v.text.find("no candidate beats the noise; from these tests not separable from the base parameters: cohesion; "
+                        "weakly separable: platen"), std::string::npos) << v.text;
+  cs[0].pen_conf = 5.0;
+  cs[0].J_conf = 0.15;
+  cs[0].sep = pc;
+  const Verdict w = decide_verdict(cs, 0.30, 0.10, CalibConfig());
+  EXPECT_EQ(w.winner, 0);
+  EXPECT_EQ(w.text.find("separable"), std::string::npos) << "a named effect needs no note: " << w.text;
+}

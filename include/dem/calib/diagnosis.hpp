@@ -46,7 +46,24 @@ struct ScreenResult {
   double dchi2 = 0;          ///< gain n_eff / n
   double penalised = 0;      ///< dchi2 - penalty
   bool wrong_sign = false;   ///< the residual asks for the effect with the sign it cannot have
+  double signal_ssr = 0;     ///< |W s|^2: the effect's whitened signature per unit step
+  double free_ssr = 0;       ///< |P W s|^2: the part of it no base refit can absorb
 };
+
+/// What the tests at hand let the loop tell apart. An effect at a plausible size delta (its
+/// registry probe) moves the whitened residual by delta W s; a refit of the base parameters absorbs
+/// the part in span(J_b), and what is left, dchi2 = delta^2 |P W s|^2 n_eff / n in noise units, is
+/// all any fit can see of it:
+///   separable          dchi2 above the criterion's penalty by kSeparableMargin
+///   weakly separable   dchi2 above the penalty
+///   not separable      at or below it: from these tests the base parameters stand in for it
+struct Separability {
+  double share = 0;  ///< |P W s|^2 / |W s|^2: the share of the signature the base cannot absorb
+  double dchi2 = 0;  ///< at the probe size, in noise units
+  std::string verdict;
+};
+inline constexpr double kSeparableMargin = 9.0;  ///< three noise standard deviations of a one-parameter gain
+Separability separability(const ScreenResult& s, double delta, const NoiseModel& noise, int k, const std::string& criterion);
 
 /// r0: stacked residual; Jb: columns = d r / d u_j (normalised base coordinates); s: d r / d theta_e;
 /// [lo, hi] = allowed range of delta_e; discrete: evaluate at delta_e = hi (a switch);
