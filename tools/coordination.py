@@ -117,13 +117,13 @@ def main(argv):
         rows.append(r)
     if not rows:
         sys.exit(f"{a.sweep}: no _prep/*/sample.h5")
-    rows.sort(key=lambda r: (r["sigma3_kPa"], r["RC_pct"]))
-    L = ["| RC [%] | σ3 [kPa] | particles | Zm (eq 10) | 2Nc/Nb | N0 / Nb | N1 / Nb | with wall contacts | "
+    rows.sort(key=lambda r: (r["sigma3_kPa"], r["RC_pct"], r["mu_ss_isotropic"]))
+    L = ["| RC [%] | σ3 [kPa] | μss in the isotropic stage | particles | Zm (eq 10) | 2Nc/Nb | N0 / Nb | N1 / Nb | with wall contacts | "
          "rattlers (< 4 contacts) removed | Zm, overlap > 1e-3 R | Zm, overlap > 1e-2 R | Zm while shearing at ε1 = 0 / 0.1 / 0.5 / 1 / 5 % |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         sh = " / ".join(f"{r[k]:.2f}" for k in ("Zm_at_0", "Zm_at_0.1", "Zm_at_0.5", "Zm_at_1", "Zm_at_5") if k in r)
-        L.append(f"| {r['RC_pct']:g} | {r['sigma3_kPa']:g} | {r['particles']} | {r['Zm_eq10']:.2f} | "
+        L.append(f"| {r['RC_pct']:g} | {r['sigma3_kPa']:g} | {r['mu_ss_isotropic']:g} | {r['particles']} | {r['Zm_eq10']:.2f} | "
                  f"{r['Z_2Nc_over_Nb']:.2f} | {r['N0_frac']:.3f} | {r['N1_frac']:.4f} | {r['Z_with_walls']:.2f} | "
                  f"{r['Z_without_rattlers']:.2f} ({100 * r['rattler_frac']:.1f} % removed) | "
                  f"{r['Zm_overlap_gt_1e-3']:.2f} | {r['Zm_overlap_gt_1e-2']:.2f} | {sh} |")
