@@ -542,7 +542,8 @@ def main(argv):
           f" | {summaries[a.sigma3[0]].get(k, '')} |")
     P("| QC | sigma3 held constant while shearing (the test's definition) | " +
       " | ".join(summaries[s].get("QC", "") for s in a.sigma3) + " | see 'P0' below |")
-    counts = {s: {v: list(verdicts[s].values()).count(v) for v in ("yes", "partly", "no", NOT_RESOLVED)} for s in a.sigma3}
+    counts = {s: {v: sum(1 for x in verdicts[s].values() if x.split(" (")[0] == v) for v in ("yes", "partly", "no", NOT_RESOLVED)}
+              for s in a.sigma3}
     P("\n" + "; ".join(f"sigma3 = {s:g} kPa: {c['yes']} yes, {c['partly']} partly, {c['no']} no, {c[NOT_RESOLVED]} not resolved"
                         for s, c in counts.items()) + ".\n")
     sc = [D for D in (Data(sweeps, s, a.scatter_sigma3, replace, a.b) for s in a.sigma3) if D.scatter_rows]

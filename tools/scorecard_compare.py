@@ -7,7 +7,8 @@ usage: /usr/bin/python3 tools/scorecard_compare.py A.md B.md [C.md ...] --labels
 
 Each input is a scorecard written by tools/scorecard.py; its '## Summary' table is read (claim, the
 paper's statement, one verdict column per sigma3, the measured numbers at the first sigma3). A
-claim "changes" when any of its verdicts differs between the scorecards.
+claim "changes" when any of its verdicts differs between the scorecards (the verdict's word: the counts
+after "not resolved" do not count).
 """
 import argparse
 import os
@@ -64,7 +65,8 @@ def main(argv):
         got = [card[0].get(claim) for card in cards]
         paper = next(g["paper"] for g in got if g)
         verdicts = [[(g["verdicts"].get(s, "n/a") if g else "n/a") for s in sig] for g in got]
-        differs = any(v != verdicts[0] for v in verdicts[1:])
+        word = [[x.split(" (")[0] for x in v] for v in verdicts]  # "not resolved (1 yes, ...)": the word decides
+        differs = any(v != word[0] for v in word[1:])
         if differs:
             changed.append(claim)
         out.append(f"| {claim} | {paper} | " + " | ".join(x for v in verdicts for x in v) + f" | {'**yes**' if differs else 'no'} | "

@@ -116,7 +116,8 @@ def argmax_at(bs, vals, target, sd=float("nan")):
 
 def verdict(flags):
     """yes: every comparison holds; no: none does; partly: the resolved ones disagree; 'not resolved':
-    at least one lies within the scatter and the resolved ones do not already disagree."""
+    at least one lies within the scatter and the resolved ones do not already disagree (with the
+    counts of the resolved yes and no and of those within the scatter, when some are resolved)."""
     flags = [f for f in flags if f != "skip"]
     if not flags:
         return "n/a"
@@ -124,7 +125,10 @@ def verdict(flags):
     if known and any(known) and not all(known):
         return "partly"
     if len(known) < len(flags):
-        return NOT_RESOLVED
+        if not known:
+            return NOT_RESOLVED
+        return (f"{NOT_RESOLVED} ({sum(1 for f in known if f)} yes, {sum(1 for f in known if not f)} no, "
+                f"{len(flags) - len(known)} within the scatter)")
     return "yes" if all(known) else "no"
 
 

@@ -58,8 +58,9 @@ check(st.argmax_at(bs, phi, 0.0, 0.2) is False, "the max exceeds b = 0 by 4: res
 # verdicts
 check(st.verdict([True, True]) == "yes" and st.verdict([False, False]) == "no", "yes / no")
 check(st.verdict([True, False, None]) == "partly", "resolved comparisons that disagree: partly")
-check(st.verdict([True, None]) == st.NOT_RESOLVED and st.verdict([False, None]) == st.NOT_RESOLVED,
-      "one comparison within the scatter: not resolved")
+check(st.verdict([True, None]) == "not resolved (1 yes, 0 no, 1 within the scatter)"
+      and st.verdict([False, False, None]) == "not resolved (0 yes, 2 no, 1 within the scatter)"
+      and st.verdict([None, None]) == st.NOT_RESOLVED, "comparisons within the scatter: not resolved, with the counts")
 check(st.verdict(["skip", True]) == "yes" and st.verdict(["skip"]) == "n/a", "skipped comparisons do not count")
 check(st.all3(True, None) is None and st.all3(False, None) is False and st.all3(True, True) is True, "all3")
 print(f"{len(fails)} failure(s)")
