@@ -94,6 +94,8 @@ def shearing_zm(sweep, prep_key, preps):
     if not os.path.exists(p):
         return {}
     rows = [r for r in csv.DictReader(open(p)) if float(r["stage"]) == 4]
+    if not rows:  # not sheared yet
+        return {}
     out = {"test": pick[0]}
     for e in (0.0, 0.1, 0.5, 1.0, 5.0):
         r = min(rows, key=lambda r: abs(100 * float(r["eps1_frac"]) - e))
