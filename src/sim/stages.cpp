@@ -171,10 +171,17 @@ double IsotropicStage::progress(const SyncData&, const Walls&, long) const {
 
 // ---------------------------------------------------------------- shearing
 ShearStage::ShearStage(long start, const Walls& w, double sigma3, double b, double rate, double eps1_end,
-                       double output_pct, std::vector<double> snaps, double alpha, double vmax, double Ti, Cadence c)
+                       double output_pct, std::vector<double> snaps, double alpha, double vmax,
+                       double platen_factor, double Ti, Cadence c)
     : start_(start), sigma3_(sigma3), b_(b), rate_(rate), eps_end_(eps1_end), out_pct_(output_pct),
-      snaps_(std::move(snaps)), alpha_(alpha), vmax_(vmax), Ti_(Ti), c_(c) {
+      snaps_(std::move(snaps)), alpha_(alpha), vmax_base_(vmax), platen_factor_(platen_factor), Ti_(Ti), c_(c) {
   L0_ = lengths(w);
+  set_cap();
+}
+
+void ShearStage::set_cap() {
+  // the lateral walls must be able to follow the platens: cap >= factor x platen speed 0.5 rate L0
+  vmax_ = std::max(vmax_base_, platen_factor_ * (0.5 * rate_ * L0_[0]));
 }
 
 void ShearStage::control(const SyncData& d, const Walls& w, long step, double dt, std::array<double, kNumWalls>& vel,
@@ -243,6 +250,7 @@ void ShearStage::load(const std::vector<double>& s) {
   finishing_ = s[6] != 0;
   start_ = static_cast<long>(s[0]);
   L0_ = Vec3(s[1], s[2], s[3]);
+  set_cap();
   next_out_ = s[4];
   next_snap_ = static_cast<std::size_t>(s[5]);
 }

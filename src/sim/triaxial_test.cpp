@@ -102,12 +102,10 @@ void TriaxialTest::enter_stage(const std::string& name) {
   } else if (name == "shear") {
     // constant axial strain rate from the inertial number at p = sigma3 (docs/physics.md §5.4)
     const double rate = cfg_.get_real("shear.inertial_number") / (d50_ * std::sqrt(rho_sand_ / sigma0));
-    // servo cap while shearing: the lateral walls must follow the platens (config servo.v_max_platen_factor)
-    const double v_platen = 0.5 * rate * sim_->walls().length(0);
-    const double vmax_shear = std::max(vmax, cfg_.get_real("servo.v_max_platen_factor") * v_platen);
     stage_ = std::make_unique<ShearStage>(start, sim_->walls(), sigma0, cfg_.get_real("shear.b"), rate,
                                           cfg_.get_real("shear.eps1_end_pct"), cfg_.get_real("shear.output_interval_pct"),
-                                          cfg_.get_list("shear.snapshot_strains_pct"), alpha, vmax_shear,
+                                          cfg_.get_list("shear.snapshot_strains_pct"), alpha, vmax,
+                                          cfg_.get_real("servo.v_max_platen_factor"),
                                           cfg_.get_real("servo.integral_steps"), cadence_);
   } else {
     throw InputError("checkpoint names an unknown stage '" + name + "'");

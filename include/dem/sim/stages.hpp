@@ -117,9 +117,12 @@ class IsotropicStage : public StageController {
 /// at the listed strains, stop at eps1_end.
 class ShearStage : public StageController {
  public:
+  /// The lateral servo cap is max(v_max, v_max_platen_factor x the platen speed), the platen speed
+  /// 0.5 rate L0 taken from the sample's length at the start of shearing (L0, saved with the
+  /// stage), so that a restarted test caps its walls as the uninterrupted one does.
   ShearStage(long start_step, const Walls& w, double sigma3, double b, double rate, double eps1_end,
-             double output_pct, std::vector<double> snapshots_pct, double alpha, double v_max, double integral_steps,
-             Cadence c);
+             double output_pct, std::vector<double> snapshots_pct, double alpha, double v_max,
+             double v_max_platen_factor, double integral_steps, Cadence c);
   void control(const SyncData& d, const Walls& w, long step, double dt, std::array<double, kNumWalls>& vel,
                StepFlags& f) override;
   std::string name() const override { return "shear"; }
@@ -133,12 +136,16 @@ class ShearStage : public StageController {
   /// Snapshot label of an axial strain [%], e.g. "eps1_05.00_pct".
   static std::string label_of(double eps1_pct);
   void set_servo_watch(const ServoWatch& w) override { watch_ = w; }
+  /// The lateral walls' speed cap [m/s].
+  double servo_cap() const { return vmax_; }
 
  private:
+  void set_cap();
   long start_;
   double sigma3_, b_, rate_, eps_end_, out_pct_;
   std::vector<double> snaps_;
-  double alpha_, vmax_, Ti_;
+  double alpha_, vmax_base_, platen_factor_, Ti_;
+  double vmax_ = 0;  ///< the cap, from L0_ (set_cap)
   Cadence c_;
   std::array<AxisServo, 3> servo_{};
   double next_out_ = 0;
