@@ -21,8 +21,6 @@ namespace {
 
 SimdLevel g_simd_cap = SimdLevel::Avx512vl;
 
-bool has_cohesion(const ContactParams& p) { return p.cohesion_F > 0.0 || p.cohesion_gamma > 0.0; }
-
 [[noreturn]] void coincident(const ParticleStore& ps, std::int32_t a, std::int32_t b, double dist) {
   throw NumericalError("particles " + std::to_string(ps.id[a]) + " and " + std::to_string(ps.id[b]) +
                        " have coincident centres (distance " + std::to_string(dist) + " m)");
@@ -46,7 +44,7 @@ void pair_loop(ParticleStore& ps, const ContactTable& table, double dt, PairList
   double* __restrict pFn = pairs.Fn.data();
   const std::uint8_t* __restrict ptype = pairs.type.data();
   bool cohesive[kNumContactTypes];
-  for (int c = 0; c < kNumContactTypes; ++c) cohesive[c] = Options && has_cohesion(table.type[c]);
+  for (int c = 0; c < kNumContactTypes; ++c) cohesive[c] = Options && models::cohesion::used(table.type[c]);
 
   for (std::size_t k = first; k < np; ++k) {
     const std::int32_t a = pi[k], b = pj[k];

@@ -90,13 +90,11 @@ void damp_and_integrate(ParticleStore& ps, double alpha, double dt) {
 
 double max_normal_stiffness(double R, Material m, const ContactTable& table, double r_min_other, double r_max_other,
                             double r_min_same, double r_max_same, bool other_present) {
-  // Hertz-Mindlin (effect): tangent stiffness 2 E_eff sqrt(Rbar g) at a reference overlap of 1 % of
-  // Rbar; stiffening (effect): tangent kn (1 + (m+1) c (g/Rbar)^m) at an overlap of 10 % of Rbar.
+  // each normal sub-model's own step stiffness (contact/models/): Hertz-Mindlin's tangent
+  // stiffness at g = 1 % of Rbar, or the linear kn times the stiffening's tangent factor at 10 %
   auto kn_of = [&](const ContactParams& p, double R1, double R2, bool wall) {
-    const double rb = wall ? R1 : R1 * R2 / (R1 + R2);
-    if (p.normal == NormalModel::HertzMindlin) return 2.0 * p.hz_E_eff * rb * 0.1;
-    const double k = wall ? linear_kn(p.E_star, R1, R1) : linear_kn(p.E_star, std::min(R1, R2), R1 + R2);
-    return k * (1.0 + (p.stiff_m + 1.0) * p.stiff_c * std::pow(0.1, p.stiff_m));
+    if (models::hertz::used(p)) return models::hertz::step_stiffness(p, R1, R2, wall);
+    return models::linear_normal::step_stiffness(p, R1, R2, wall) * models::stiffening::step_factor(p);
   };
   // Over partner radii in [lo, hi], the linear kn(R, Rj) peaks at Rj = R (clamped into the range);
   // the Hertz one grows with Rj, so take the largest partner then.
@@ -112,7 +110,7 @@ double max_normal_stiffness(double R, Material m, const ContactTable& table, dou
 
 double max_damping_ratio(Material m, const ContactTable& table, bool other_present, double rot) {
   const double st = std::sqrt(rot);
-  auto zeta = [&](const ContactParams& p) { return std::max(p.beta_n, p.beta_s * st); };
+  auto zeta = [&](const ContactParams& p) { return models::dashpots::damping_ratio(p, st); };
   const Material other = m == Material::Sand ? Material::Rubber : Material::Sand;
   double z = std::max(zeta(table[pair_type(m, m)]), zeta(table[ContactType::Wall]));
   if (other_present) z = std::max(z, zeta(table[pair_type(m, other)]));

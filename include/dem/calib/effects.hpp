@@ -1,9 +1,10 @@
 #pragma once
 /// The effect registry of the closed loop (issue 7, docs/physics.md §8): each candidate physical effect the
-/// base model may lack is a model extension with its own parameter(s), off by default. The law
-/// itself lives in contact/contact_law.hpp (tests/unit/test_calib.cpp checks each one's
-/// physics); here each effect says how its parameters map onto solver config keys, their bounds,
-/// the "off" value and the finite-difference probe the diagnosis uses.
+/// base model may lack is a model extension with its own parameter(s), off by default. The law of
+/// a contact effect is its sub-model in contact/models/ (tests/unit/test_calib.cpp checks each
+/// one's physics); each effect, one class in src/calib/effects/, says how its parameters map onto
+/// solver config keys, their bounds, the "off" value and the finite-difference probe the diagnosis
+/// uses.
 ///
 /// Parameters are expressed in units that keep their meaning while the base parameters move:
 ///   hertz       switch (0/1); E_sand (E_rubber) MATCHED so that the Hertz tangent stiffness at the
@@ -50,20 +51,31 @@ enum class EffectKind { Contact, Boundary, State };
 /// "contact", "boundary" or "state".
 const char* effect_kind_name(EffectKind k);
 
-struct Effect {
+/// One candidate effect: its registry entry (name, kind, title, physics, parameters) and its
+/// mapping onto the solver's config keys. Each effect is one subclass in its own file
+/// (src/calib/effects/<name>.cpp), listed once in the registry (src/calib/effects.cpp); the law of
+/// a contact effect is its sub-model in include/dem/contact/models/.
+class Effect {
+ public:
+  virtual ~Effect() = default;
   std::string name;    ///< registry name (config: diagnosis.candidates)
   EffectKind kind = EffectKind::Contact;
   std::string title;   ///< human name
   std::string physics; ///< the law, with its source
   std::vector<EffectParam> params;
-  /// Whether the effect can act on this data (stiffening needs rubber, platen friction and the
-  /// assembly shear tests).
-  bool applicable(const EffectContext& c) const;
-  /// Set the effect's config keys for parameter values `v` (same order as params). Reads the base
-  /// parameters already in cfg (Hertz matching, stiffening reference overlap): apply LAST.
+  /// Whether the effect can act on this data (e.g. stiffening needs rubber, platen friction and
+  /// the assembly shear tests). Default: always.
+  virtual bool applicable(const EffectContext& c) const;
+  /// Set the effect's config keys for parameter values `v` (same order as params; InputError on
+  /// another count). Reads the base parameters already in cfg (Hertz matching, stiffening
+  /// reference overlap): apply LAST.
   void apply(Config& cfg, const std::vector<double>& v, const EffectContext& c) const;
   /// The solver config keys this effect writes (for the report).
-  std::vector<std::string> keys() const;
+  virtual std::vector<std::string> keys() const = 0;
+
+ protected:
+  /// The mapping itself (v has params.size() values).
+  virtual void set(Config& cfg, const std::vector<double>& v, const EffectContext& c) const = 0;
 };
 
 /// Whether the values `ev` (one per parameter of `params`) leave the effect off: every parameter
@@ -72,7 +84,7 @@ struct Effect {
 bool effect_is_off(const std::vector<double>& ev, const std::vector<EffectParam>& params);
 
 /// Every registered effect, in a fixed order.
-const std::vector<Effect>& effect_registry();
+const std::vector<const Effect*>& effect_registry();
 /// The effect called `name`; InputError listing the valid names otherwise.
 const Effect& find_effect(const std::string& name);
 
@@ -84,5 +96,7 @@ inline double reference_force(double sigma_Pa, double d) { return sigma_Pa * d *
 double hertz_matched_E_eff(double kn, double R_eff, double F);
 /// Linear kn of two equal spheres of radius R with modulus E* (docs/physics.md §2: E* pi R^2 / 2R).
 double linear_kn_equal(double E_star, double R);
+/// Median diameter of the PSD table at config key `key` [m].
+double d50_of(const Config& cfg, const char* key);
 
 }  // namespace dem::calib
