@@ -42,27 +42,10 @@ const std::map<std::string, std::function<void(ContactParams&)>>& switch_on() {
       {"linear", [](ContactParams&) {}},
       {"sliding", [](ContactParams&) {}},
       {"rolling", [](ContactParams&) {}},
-      {"hertz",
-       [](ContactParams& p) {
-         p.normal = NormalModel::HertzMindlin;
-         p.hz_E_eff = 3e8;
-         p.hz_G_eff = 1e8;
-       }},
-      {"stiffening",
-       [](ContactParams& p) {
-         p.stiff_c = 20.0;
-         p.stiff_m = 1.3;
-       }},
-      {"cohesion",
-       [](ContactParams& p) {
-         p.cohesion_F = 0.05;
-         p.cohesion_gamma = 20.0;
-       }},
-      {"dashpots",
-       [](ContactParams& p) {
-         p.beta_n = 0.3;
-         p.beta_s = 0.3;
-       }},
+      {"hertz", [](ContactParams& p) { p.normal = NormalModel::HertzMindlin, p.hz_E_eff = 3e8, p.hz_G_eff = 1e8; }},
+      {"stiffening", [](ContactParams& p) { p.stiff_c = 20.0, p.stiff_m = 1.3; }},
+      {"cohesion", [](ContactParams& p) { p.cohesion_F = 0.05, p.cohesion_gamma = 20.0; }},
+      {"dashpots", [](ContactParams& p) { p.beta_n = 0.3, p.beta_s = 0.3; }},
   };
   return m;
 }
