@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -79,8 +80,13 @@ int main(int argc, char** argv) {
       // continue with the config stored in the newest checkpoint of the output folder, if any
       dem::Config probe = cfg;
       for (const auto& s : sets) probe.set_override(s);
-      const std::string ck = dem::latest_checkpoint(probe.get_string("output.dir") + "/checkpoints");
-      if (!ck.empty()) cfg = dem::Config::from_string(dem::read_checkpoint(ck).meta.config_toml, ck + " (config)");
+      // (a newer checkpoint that fails its checks is named and the previous one used)
+      std::string text;
+      const std::string ck = dem::latest_good_checkpoint(world, probe.get_string("output.dir") + "/checkpoints", &text,
+                                                         &opt.unusable_checkpoints);
+      opt.auto_resolved = true;
+      opt.auto_checkpoint = ck;
+      if (!ck.empty()) cfg = dem::Config::from_string(text, ck + " (config)");
     }
     for (const auto& s : sets) cfg.set_override(s);
     cfg.validate();  // also before printing: --print-config is how the sweep tools check a config
@@ -109,6 +115,14 @@ int main(int argc, char** argv) {
       if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
       std::fflush(stderr);
       return dem::kExitFault;
+    } catch (const dem::StorageError& e) {
+      if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+      std::fflush(stdout);
+      std::fflush(stderr);
+      // No MPI_Finalize: it shuts HDF5 down, which closes again a file whose close failed and
+      // crashes; the other ranks may also be inside a collective write.
+      if (world.size() == 1) std::_Exit(dem::kExitStorage);
+      world.abort(dem::kExitStorage);
     } catch (const std::exception& e) {
       // During the run an error can be raised on one rank only (rank 0 writes the output files):
       // the others would wait in their next collective forever, so end them all.

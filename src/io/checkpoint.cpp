@@ -1,12 +1,14 @@
 #include "dem/io/checkpoint.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
 #include "dem/core/bytes.hpp"
 #include "dem/core/error.hpp"
 #include "dem/io/h5.hpp"
+#include "dem/io/storage.hpp"
 #include "dem/parallel/h5_parallel.hpp"
 
 namespace dem {
@@ -117,7 +119,7 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, cons
   const long cs_lo = comm.sum(cs.lo), cs_hi = comm.sum(cs.hi);
 
   const std::string tmp = path + ".tmp";
-  {
+  try {
     ParallelH5Writer w(comm, tmp);
     w.attr("format", std::string(kCheckpointFormat));
     w.attr("format_version", kCheckpointVersion);
@@ -152,6 +154,10 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta_in, cons
     w.write_rows("history/wall_values", wv, 6);
     w.write_rows("timeseries_bytes", ts, 1);
     w.close();
+  } catch (...) {
+    // the partial file is never read; removing it gives its space back (a full device)
+    if (comm.is_master()) remove_partial(tmp);
+    throw;
   }
   comm.barrier();
   if (comm.is_master()) commit_file(tmp, path);
@@ -249,16 +255,63 @@ CheckpointData read_checkpoint(const std::string& path) {
   return d;
 }
 
-std::string latest_checkpoint(const std::string& dir) {
+std::vector<std::string> checkpoints_newest_first(const std::string& dir) {
   namespace fs = std::filesystem;
-  if (!fs::is_directory(dir)) return "";
   std::vector<std::string> c;
-  for (const auto& e : fs::directory_iterator(dir)) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return c;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
     if (n.rfind("ckpt_", 0) == 0 && e.path().extension() == ".h5") c.push_back(e.path().string());
   }
-  std::sort(c.begin(), c.end());
-  return c.empty() ? "" : c.back();
+  std::sort(c.rbegin(), c.rend());
+  return c;
+}
+
+std::string latest_good_checkpoint(const Comm& comm, const std::string& dir, std::string* config_toml,
+                                   std::vector<std::pair<std::string, std::string>>* unusable) {
+  std::vector<std::string> cands;
+  if (comm.is_master()) cands = checkpoints_newest_first(dir);
+  long n = static_cast<long>(cands.size());
+  comm.bcast(&n, sizeof n);
+  int bad = 0;
+  for (long k = 0; k < n; ++k) {
+    std::string path = comm.is_master() ? cands[static_cast<std::size_t>(k)] : std::string();
+    comm.bcast_string(path);
+    std::string why, cfg;
+    try {
+      cfg = read_checkpoint(path).meta.config_toml;
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+    // a file that one rank cannot use is not used by any
+    if (comm.sum(why.empty() ? 0L : 1L) == 0) {
+      if (comm.is_master() && bad > 0) {
+        std::fprintf(stderr, "[dem] resuming from the previous good checkpoint %s\n", path.c_str());
+        std::fflush(stderr);
+      }
+      if (config_toml) *config_toml = cfg;
+      return path;
+    }
+    ++bad;
+    if (comm.is_master() && why.empty()) why = "another rank cannot read it";
+    comm.bcast_string(why);
+    if (unusable) unusable->emplace_back(path, why);
+    if (comm.is_master()) {
+      std::fprintf(stderr, "[dem] checkpoint %s cannot be used: %s; trying the previous one\n", path.c_str(), why.c_str());
+      std::fflush(stderr);
+    }
+  }
+  if (bad > 0 && comm.is_master()) {
+    std::fprintf(stderr, "[dem] no good checkpoint is left in %s\n", dir.c_str());
+    std::fflush(stderr);
+  }
+  return "";
+}
+
+std::string latest_checkpoint(const std::string& dir) {
+  const std::vector<std::string> c = checkpoints_newest_first(dir);
+  return c.empty() ? "" : c.front();
 }
 
 }  // namespace dem

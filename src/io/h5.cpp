@@ -3,11 +3,14 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
 #include "dem/core/error.hpp"
+#include "dem/io/storage.hpp"
 
 namespace dem {
 
@@ -30,9 +33,14 @@ void write_any(const H5File& f, const std::string& name, const std::vector<T>& v
   H5Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(lcpl.id(), 1);
   H5Handle d(H5Dcreate2(f.id(), name.c_str(), h5_type<T>(), space.id(), lcpl.id(), H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
-  if (!d) throw Error(f.path() + ": cannot create dataset '" + name + "'");
-  if (!v.empty() && H5Dwrite(d.id(), h5_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+  if (!d) {
+    note_write_error(errno);
+    throw Error(f.path() + ": cannot create dataset '" + name + "'");
+  }
+  if (!v.empty() && H5Dwrite(d.id(), h5_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) {
+    note_write_error(errno);
     throw Error(f.path() + ": cannot write dataset '" + name + "'");
+  }
 }
 
 template <class T>
@@ -59,7 +67,10 @@ void write_attr(const H5File& f, const std::string& obj, const std::string& name
   if (H5Aexists(o.id(), name.c_str()) > 0) H5Adelete(o.id(), name.c_str());
   H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   H5Handle a(H5Acreate2(o.id(), name.c_str(), type, space.id(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  if (!a || H5Awrite(a.id(), type, v) < 0) throw Error(f.path() + ": cannot write attribute '" + name + "'");
+  if (!a || H5Awrite(a.id(), type, v) < 0) {
+    note_write_error(errno);
+    throw Error(f.path() + ": cannot write attribute '" + name + "'");
+  }
 }
 
 H5Handle open_attr(const H5File& f, const std::string& obj, const std::string& name, H5Handle& o) {
@@ -76,7 +87,10 @@ void h5_quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 H5File H5File::create(const std::string& path) {
   h5_quiet();
   hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (f < 0) throw InputError("cannot create HDF5 file '" + path + "'");
+  if (f < 0) {
+    note_write_error(errno);
+    throw InputError("cannot create HDF5 file '" + path + "'");
+  }
   return H5File(H5Handle(f, H5Fclose), path);
 }
 
@@ -189,24 +203,55 @@ std::vector<std::string> H5File::list(const std::string& group) const {
   return out;
 }
 
-void commit_file(const std::string& tmp, const std::string& final_path) {
-  const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
+void H5File::close() {
+  const hid_t id = f_.id();
+  if (id < 0) return;
+  f_.release();
+  // the metadata is written at close: a failure here means the file on disk is not whole
+  if (H5Fclose(id) < 0) {
+    note_write_error(errno);
+    throw Error(path_ + ": cannot close the file (its last writes failed)");
   }
+}
+
+void commit_file(const std::string& tmp, const std::string& final_path) {
   std::error_code ec;
+  const int fd = ::open(tmp.c_str(), O_RDONLY);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const int e = errno;
+    note_write_error(e);
+    if (fd >= 0) ::close(fd);
+    remove_partial(tmp);
+    throw Error("cannot write '" + tmp + "' to disk: " + std::strerror(e));
+  }
+  ::close(fd);
   std::filesystem::rename(tmp, final_path, ec);
   if (ec) throw Error("cannot rename '" + tmp + "' to '" + final_path + "': " + ec.message());
+  // the rename itself reaches the disk with the folder
+  const std::string dir = std::filesystem::path(final_path).parent_path().string();
+  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
-    if (!o) throw InputError("cannot write '" + tmp + "'");
+    if (!o) {
+      note_write_error(errno);
+      throw InputError("cannot write '" + tmp + "'");
+    }
     o << content;
-    if (!o) throw Error("write to '" + tmp + "' failed");
+    o.close();  // the buffer is written here: its failure is the write's
+    if (o.fail()) {
+      const int e = errno;
+      note_write_error(e);
+      remove_partial(tmp);
+      throw Error("write to '" + tmp + "' failed: " + std::strerror(e));
+    }
   }
   commit_file(tmp, path);
 }

@@ -216,6 +216,7 @@ SnapshotInfo write_snapshot(const Simulation& sim, const std::string& dir, const
         {"walls/index", "1"},       {"walls/position", "m"},     {"walls/velocity", "m/s"},  {"walls/normal_force", "N"},
         {"walls/stress", "Pa"},     {"walls/corners", "m"},      {"walls/faces", "1"}};
     for (const auto& [ds, u] : units) h.attr(ds, "units", std::string(u));
+    h.close();
   }
   commit_file(tmp, path);
   return info;

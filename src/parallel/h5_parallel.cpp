@@ -3,7 +3,10 @@
 #include <mpi.h>
 #include <hdf5.h>
 
+#include <cerrno>
+
 #include "dem/core/error.hpp"
+#include "dem/io/storage.hpp"
 
 namespace dem {
 
@@ -39,7 +42,10 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   H5Pset_create_intermediate_group(lcpl, 1);
   hid_t d = H5Dcreate2(m.file, name.c_str(), type_of<T>(), fspace, lcpl, H5P_DEFAULT, H5P_DEFAULT);
   H5Pclose(lcpl);
-  if (d < 0) throw Error(m.path + ": cannot create dataset '" + name + "'");
+  if (d < 0) {
+    note_write_error(errno);
+    throw Error(m.path + ": cannot create dataset '" + name + "'");
+  }
   if (total == 0) {
     // nothing to write on any rank (e.g. no wall contacts yet): a collective H5Dwrite to an empty
     // dataset fails, and the empty dataset is all the reader needs
@@ -62,13 +68,19 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   H5Sclose(mspace);
   H5Sclose(fspace);
   H5Dclose(d);
-  if (rc < 0) throw Error(m.path + ": collective write of '" + name + "' failed");
+  if (rc < 0) {
+    note_write_error(errno);
+    throw Error(m.path + ": collective write of '" + name + "' failed");
+  }
 }
 
 void attr_any(ParallelH5Writer::Impl& m, const std::string& name, hid_t type, const void* v) {
   hid_t space = H5Screate(H5S_SCALAR);
   hid_t a = H5Acreate2(m.file, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a < 0 || H5Awrite(a, type, v) < 0) throw Error(m.path + ": cannot write attribute '" + name + "'");
+  if (a < 0 || H5Awrite(a, type, v) < 0) {
+    note_write_error(errno);
+    throw Error(m.path + ": cannot write attribute '" + name + "'");
+  }
   H5Aclose(a);
   H5Sclose(space);
 }
@@ -81,13 +93,15 @@ ParallelH5Writer::ParallelH5Writer(const Comm& comm, const std::string& path) : 
   hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
   H5Pset_fapl_mpio(fapl, *static_cast<const MPI_Comm*>(comm.native()), MPI_INFO_NULL);
   impl_->file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  if (impl_->file < 0) note_write_error(errno);
   H5Pclose(fapl);
   const long ok = comm.sum(impl_->file >= 0 ? 0L : 1L);
   if (ok != 0) throw InputError("cannot create '" + path + "' (collective HDF5 create failed)");
 }
 
 ParallelH5Writer::~ParallelH5Writer() {
-  try { close(); } catch (...) {}
+  // (an exception is on its way: no collective check of the close here)
+  if (impl_ && impl_->file >= 0) H5Fclose(impl_->file);
 }
 
 void ParallelH5Writer::write_rows(const std::string& n, const std::vector<double>& l, int c) { write_rows_any(*impl_, n, l, c); }
@@ -109,10 +123,12 @@ void ParallelH5Writer::attr(const std::string& name, long value) {
 }
 
 void ParallelH5Writer::close() {
-  if (impl_ && impl_->file >= 0) {
-    H5Fclose(impl_->file);
-    impl_->file = -1;
-  }
+  if (!impl_ || impl_->file < 0) return;
+  // collective; the metadata is written here, so a failed close means the file is not whole
+  const herr_t rc = H5Fclose(impl_->file);
+  impl_->file = -1;
+  if (rc < 0) note_write_error(errno);
+  if (impl_->comm.sum(rc < 0 ? 1L : 0L) != 0) throw Error(impl_->path + ": closing the file failed (its last writes failed)");
 }
 
 }  // namespace dem

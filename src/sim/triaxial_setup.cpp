@@ -9,6 +9,7 @@
 #include "dem/core/error.hpp"
 #include "dem/io/checkpoint.hpp"
 #include "dem/io/h5.hpp"
+#include "dem/io/storage.hpp"
 #include "dem/particles/sample_generator.hpp"
 #include "dem/sim/preparation.hpp"
 #include "dem/sim/triaxial_test.hpp"
@@ -58,7 +59,8 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
   cadence_.check_every = 100;
   cadence_.output_every = cfg_.get_int("output.interval_steps");
   std::string path = opt_.restart;
-  if (path == "auto") path = latest_checkpoint(dir_ + "/checkpoints");  // "": nothing to resume
+  if (path == "auto")  // "": nothing to resume
+    path = opt_.auto_resolved ? opt_.auto_checkpoint : latest_checkpoint(dir_ + "/checkpoints");
   if (!path.empty()) {
     setup_restart(path);
   } else if (!opt_.from_sample.empty()) {
@@ -75,10 +77,15 @@ void TriaxialTest::prepare_output_folder() {
   // the input is known to be good, so that a run failing on its input leaves the folder as it was.
   std::string err;
   if (comm_.is_master() && holds_results(dir_) && !opt_.overwrite) {
-    if (opt_.restart == "auto")
-      err = "output folder '" + dir_ + "' already holds results but no checkpoint to continue from (" + dir_ +
-            "/checkpoints has none): --restart auto starts it again from scratch only with --overwrite; or choose "
-            "another output.dir";
+    if (opt_.restart == "auto") {
+      std::string why = dir_ + "/checkpoints has none";
+      if (!opt_.unusable_checkpoints.empty()) {
+        why = "its checkpoints cannot be used:";
+        for (const auto& [p, reason] : opt_.unusable_checkpoints) why += " " + p + " (" + reason + ")";
+      }
+      err = "output folder '" + dir_ + "' already holds results but no checkpoint to continue from (" + why +
+            "): --restart auto starts it again from scratch only with --overwrite; or choose another output.dir";
+    }
     else
       err = "output folder '" + dir_ + "' already holds results; pass --overwrite or choose another output.dir (or "
             "--restart auto to continue it)";
@@ -103,6 +110,19 @@ void TriaxialTest::make_output_folders(bool clear) {
       }
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
+      // what a killed writer left: never read, and it may fill the device
+      remove_temporaries(dir_);
+      for (const auto& [p, reason] : opt_.unusable_checkpoints) {
+        std::error_code ec;
+        if (!fs::exists(p, ec)) continue;
+        fs::rename(p, p + ".corrupt", ec);
+        if (!opt_.quiet || ec) {
+          std::fprintf(stderr, "[dem] the unusable checkpoint %s is %s\n", p.c_str(),
+                       ec ? ("left in place (cannot rename it: " + ec.message() + ")").c_str()
+                          : ("kept as " + p + ".corrupt (never read again)").c_str());
+          std::fflush(stderr);
+        }
+      }
     } catch (const std::exception& e) {
       err = "cannot prepare output folder '" + dir_ + "': " + e.what() +
             "; output.dir must name a folder that can be created and written";

@@ -17,6 +17,7 @@
 #include "dem/core/version.hpp"
 #include "dem/io/checkpoint.hpp"
 #include "dem/io/h5.hpp"
+#include "dem/io/storage.hpp"
 #include "dem/sim/preparation.hpp"
 #include "dem/stats/micro_stats.hpp"
 
@@ -202,8 +203,11 @@ void TriaxialTest::record_row() {
 
 void TriaxialTest::write_results(const std::string& status) {
   if (!comm_.is_master()) return;
+  // results.h5 is the commit point: its status says what the other files hold, so they are
+  // written before it
+  if (cfg_.get_bool("output.csv")) write_file_atomic(dir_ + "/timeseries.csv", series_.csv());
   const std::string path = dir_ + "/results.h5", tmp = path + ".tmp";
-  {
+  try {
     H5File f = H5File::create(tmp);
     f.attr("/", "status", status);
     f.attr("/", "code_version", code_version());
@@ -219,9 +223,12 @@ void TriaxialTest::write_results(const std::string& status) {
     if (!sample_.empty()) f.attr("/", "prepared_sample", sample_);
     series_.write_h5(f, "timeseries");
     for (const auto& s : snapshots_) f.external_link("snapshots/" + s.label, s.file, "/");
+    f.close();
+  } catch (...) {
+    remove_partial(tmp);
+    throw;
   }
   commit_file(tmp, path);
-  if (cfg_.get_bool("output.csv")) write_file_atomic(dir_ + "/timeseries.csv", series_.csv());
   t_last_results_ = now_s();
 }
 
@@ -323,6 +330,23 @@ void TriaxialTest::finish_stopped() {
                 opt_.checkpoint_at_stop ? ("; sample written to " + dir_ + "/sample.h5").c_str() : "");
     std::fflush(stdout);
   }
+}
+
+void TriaxialTest::stop_on_full_storage(const std::string& what, const std::string& reason) {
+  std::string msg = "the storage of the output folder " + dir_ + " is full (" + reason + "): " + what;
+  if (comm_.is_master()) {
+    remove_temporaries(dir_);
+    const std::string ck = latest_checkpoint(dir_ + "/checkpoints");
+    msg += ck.empty() ? "; no checkpoint was written yet" : "; the last good checkpoint is kept: " + ck;
+    msg += "; make room, then run it again (--restart auto continues from the checkpoint)";
+    try {
+      write_results("halted at step " + std::to_string(sim_->step_count()) + ": the storage of " + dir_ +
+                    " is full (resume with --restart auto once there is room)");
+    } catch (...) {
+      remove_temporaries(dir_);  // the status stays what it was
+    }
+  }
+  throw StorageError(msg);
 }
 
 void install_halt_signal_handlers() {
@@ -458,6 +482,8 @@ int TriaxialTest::run() {
     }
     throw FaultError(msg);
   } catch (const std::exception& e) {
+    // a write the storage refused is not a property of the test: it is not marked failed
+    if (const std::string full = storage_full_reason(dir_); !full.empty()) stop_on_full_storage(e.what(), full);
     try {
       write_results(std::string("failed: ") + e.what());
     } catch (...) {

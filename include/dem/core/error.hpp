@@ -32,4 +32,13 @@ class FaultError : public NumericalError {
   using NumericalError::NumericalError;
 };
 
+/// The storage under the output folder refused a write: the device is full, a quota or the file
+/// size limit is reached. Not a property of the input: the run stops without marking the test
+/// failed, keeps the files it had under their final names (the last good checkpoint among them) and
+/// can continue once there is room (exit code 74, kExitStorage).
+class StorageError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace dem

@@ -8,6 +8,7 @@
 /// on reading. It can be read at any rank count.
 #include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dem/contact/history_map.hpp"
@@ -54,7 +55,16 @@ void write_checkpoint(const Simulation& sim, const CheckpointMeta& meta, const T
 /// it is missing, not HDF5, of another format or version, truncated, or fails its checksum.
 CheckpointData read_checkpoint(const std::string& path);
 
-/// The newest complete checkpoint in a folder (ckpt_*.h5), or "" when there is none.
+/// The newest checkpoint in a folder (ckpt_*.h5, the name of a whole file: written as .tmp and
+/// renamed), or "" when there is none. Not read: it may still fail its checksum.
 std::string latest_checkpoint(const std::string& dir);
+/// The ckpt_*.h5 files of a folder, newest first.
+std::vector<std::string> checkpoints_newest_first(const std::string& dir);
+/// Collective. The newest checkpoint in `dir` that every rank reads with its checksums verified
+/// (its config into *config_toml), or "" when none does. Each newer one that fails is named on rank
+/// 0's stderr with the reason and listed in *unusable (path, reason; on every rank); the folder is
+/// not changed here (TriaxialTest sets them aside as <name>.corrupt once its run goes ahead).
+std::string latest_good_checkpoint(const Comm& comm, const std::string& dir, std::string* config_toml = nullptr,
+                                   std::vector<std::pair<std::string, std::string>>* unusable = nullptr);
 
 }  // namespace dem

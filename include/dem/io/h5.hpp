@@ -29,6 +29,8 @@ class H5Handle {
     if (id_ >= 0 && close_) close_(id_);
     id_ = -1;
   }
+  /// Gives up the handle without closing it.
+  void release() { id_ = -1; }
 
  private:
   hid_t id_ = -1;
@@ -46,7 +48,9 @@ class H5File {
   const std::string& path() const { return path_; }
   /// Make every group of a slash path ("a/b/c" makes a and a/b).
   void ensure_groups(const std::string& path);
-  void close() { f_.reset(); }
+  /// Closes the file; throws Error when the close (which writes the metadata) fails. A file that is
+  /// committed (commit_file) is closed this way first: the destructor ignores a failed close.
+  void close();
 
   // ---- writing
   void write(const std::string& name, const std::vector<double>& v, int cols = 1);
@@ -77,9 +81,11 @@ class H5File {
 /// Silence HDF5's own error stack printing (we report errors ourselves).
 void h5_quiet();
 
-/// Write `content` to `path` atomically: temporary file in the same folder, fsync, rename.
+/// Write `content` to `path` atomically: temporary file in the same folder, fsync, rename. A failed
+/// write removes the temporary and throws, leaving `path` as it was.
 void write_file_atomic(const std::string& path, const std::string& content);
-/// fsync a file then rename it over `final_path` (atomic replace).
+/// fsync a file then rename it over `final_path` (atomic replace), then fsync the folder. A failed
+/// fsync removes the temporary and throws (final_path is left as it was).
 void commit_file(const std::string& tmp_path, const std::string& final_path);
 
 }  // namespace dem

@@ -5,7 +5,9 @@
 ///
 /// Output folder:
 ///   results.h5         config + code version (attributes), /timeseries/<column>, /snapshots/<label>
-///                      (external links), attribute status = running | complete | failed: <why>
+///                      (external links), attribute status = running | complete | halted ... |
+///                      failed: <why>; written last (timeseries.csv before it), so a status
+///                      'complete' means every file of the run is whole
 ///   timeseries.csv     the same time series
 ///   snapshots/*.h5     particles and contacts at chosen strains; snapshots.xdmf opens them in ParaView
 ///   checkpoints/ckpt_<step>.h5
@@ -52,11 +54,21 @@ struct RunOptions {
   /// (dem/sim/preparation.hpp). With restart = "auto" it is used only when output.dir holds no
   /// checkpoint of its own.
   std::string from_sample;
+  /// With restart = "auto", when the caller has chosen the checkpoint (latest_good_checkpoint):
+  /// auto_resolved = true, auto_checkpoint = the newest good one ("" = none is good) and the newer
+  /// ones that failed their checks (path, reason). Once the run goes ahead they are renamed to
+  /// <name>.corrupt (kept, never read again); a run that refuses its input leaves them.
+  bool auto_resolved = false;
+  std::string auto_checkpoint;
+  std::vector<std::pair<std::string, std::string>> unusable_checkpoints;
 };
 
 /// Exit codes of the run.
 inline constexpr int kExitHalted = 3;  ///< checkpointed and stopped (signal or step limit): resume with --restart
 inline constexpr int kExitFault = 4;   ///< a numerical fault was diagnosed (FaultError); the last good checkpoint is kept
+/// The storage of the output folder is full (StorageError): nothing is marked failed, the last good
+/// checkpoint is kept; resume with --restart auto once there is room (sysexits' EX_IOERR).
+inline constexpr int kExitStorage = 74;
 
 /// Halt signals (SIGTERM, SIGINT, SIGUSR1): once installed, a signal does not end the process; it
 /// is recorded, and a running TriaxialTest checkpoints and returns kExitHalted at its next step.
@@ -101,6 +113,10 @@ class TriaxialTest {
   void record_row();
   void write_results(const std::string& status);
   void write_checkpoint_now(bool stage_done = false);
+  /// A write failed and the storage of the output folder is full (reason): rank 0 removes the
+  /// temporaries, keeps every committed file (the last good checkpoint), marks the test halted if
+  /// the status can still be written, and StorageError is thrown (never a 'failed' status).
+  [[noreturn]] void stop_on_full_storage(const std::string& what, const std::string& reason);
   void inject_fault();
   void progress(bool force);
   /// Collective. Ends a timing segment (a stage's end, a halt, the end of the run): appends one row
