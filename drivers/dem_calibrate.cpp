@@ -17,6 +17,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "dem/calib/calib_config.hpp"
@@ -128,6 +129,10 @@ int main(int argc, char** argv) {
   } catch (const dem::calib::Interrupted& e) {  // a halt signal: the cache keeps what finished
     if (world.is_master()) std::fprintf(stderr, "\nstopped: %s\n", e.what());
     return dem::kExitHalted;
+  } catch (const dem::StorageError& e) {  // the cache keeps what finished; nothing is cached as failed
+    if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+    std::fflush(stderr);
+    std::_Exit(dem::kExitStorage);  // (no MPI_Finalize: HDF5's shutdown would close a failed file again)
   } catch (const std::exception& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 1;

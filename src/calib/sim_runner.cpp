@@ -8,9 +8,12 @@
 #include <fstream>
 #include <iomanip>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include "dem/core/error.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/io/h5.hpp"
 #include "dem/sim/stages.hpp"
 #include "dem/sim/triaxial_test.hpp"
 
@@ -110,59 +113,85 @@ Config rearrangement_config(const Config& cfg) {
 }
 
 void write_result_file(const std::string& path, const SimResult& r) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream o(tmp);
-    if (!o) throw InputError("cannot write cache file " + tmp);
-    o << std::setprecision(17);
-    o << "# dem_calibrate simulation result\n";
-    o << "# ok = " << (r.ok ? 1 : 0) << "\n";
-    std::string err = r.error;
-    std::replace(err.begin(), err.end(), '\n', ' ');
-    o << "# error = " << err << "\n";
-    o << "# kind = " << (r.kind == SimKind::Shear ? "shear" : "iso") << "\n";
-    o << "# e_iso = " << r.e_iso << "\n# p_iso_kPa = " << r.p_iso_kPa << "\n# inertial_number = " << r.inertial_number
-      << "\n# n_particles = " << r.n_particles << "\n# steps = " << r.steps << "\n# seconds = " << r.seconds << "\n";
-    o << (r.kind == SimKind::Shear ? "eps1_pct,q_over_sigma3,epsv_pct\n" : "p_kPa,void_ratio,epsv_pct\n");
-    for (std::size_t i = 0; i < r.x.size(); ++i) o << r.x[i] << "," << r.y1[i] << "," << r.y2[i] << "\n";
+  std::ostringstream o;
+  o << std::setprecision(17);
+  o << "# dem_calibrate simulation result\n";
+  o << "# format = " << kResultFormat << "\n";
+  o << "# ok = " << (r.ok ? 1 : 0) << "\n";
+  std::string err = r.error;
+  std::replace(err.begin(), err.end(), '\n', ' ');
+  o << "# error = " << err << "\n";
+  o << "# kind = " << (r.kind == SimKind::Shear ? "shear" : "iso") << "\n";
+  o << "# e_iso = " << r.e_iso << "\n# p_iso_kPa = " << r.p_iso_kPa << "\n# inertial_number = " << r.inertial_number
+    << "\n# n_particles = " << r.n_particles << "\n# steps = " << r.steps << "\n# seconds = " << r.seconds << "\n";
+  o << (r.kind == SimKind::Shear ? "eps1_pct,q_over_sigma3,epsv_pct\n" : "p_kPa,void_ratio,epsv_pct\n");
+  for (std::size_t i = 0; i < r.x.size(); ++i) o << r.x[i] << "," << r.y1[i] << "," << r.y2[i] << "\n";
+  // the last line: an entry without it (or with another count) was cut short and is not a result
+  o << "# end = " << r.x.size() << "\n";
+  write_file_atomic(path, o.str());  // .tmp, fsync, rename: the name only ever holds a whole entry
+}
+
+std::optional<SimResult> read_cached_result(const std::string& path, std::string* why) {
+  auto reject = [&](const std::string& w) -> std::optional<SimResult> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  std::ifstream in(path);
+  if (!in) return reject("cannot be read");
+  SimResult r;
+  std::string line;
+  bool header_done = false, have_ok = false, have_kind = false;
+  long format = 1, end_rows = -1;
+  try {
+    while (std::getline(in, line)) {
+      if (end_rows >= 0) {
+        if (!line.empty()) return reject("text after its end line");
+        continue;
+      }
+      if (line.rfind("# ", 0) == 0) {
+        const auto eq = line.find(" = ");
+        if (eq == std::string::npos) continue;
+        const std::string k = line.substr(2, eq - 2), v = line.substr(eq + 3);
+        if (k == "format") format = std::stol(v);
+        else if (k == "ok") { r.ok = v == "1"; have_ok = true; }
+        else if (k == "error") r.error = v;
+        else if (k == "kind") { r.kind = v == "shear" ? SimKind::Shear : SimKind::Iso; have_kind = true; }
+        else if (k == "e_iso") r.e_iso = std::stod(v);
+        else if (k == "p_iso_kPa") r.p_iso_kPa = std::stod(v);
+        else if (k == "inertial_number") r.inertial_number = std::stod(v);
+        else if (k == "n_particles") r.n_particles = std::stol(v);
+        else if (k == "steps") r.steps = std::stol(v);
+        else if (k == "seconds") r.seconds = std::stod(v);
+        else if (k == "end") end_rows = std::stol(v);
+        continue;
+      }
+      if (!header_done) {
+        header_done = true;
+        continue;
+      }
+      if (line.empty()) continue;
+      double a, b, c;
+      char tail = 0;
+      if (std::sscanf(line.c_str(), "%lf,%lf,%lf%c", &a, &b, &c, &tail) != 3) return reject("a cut or malformed row");
+      r.x.push_back(a);
+      r.y1.push_back(b);
+      r.y2.push_back(c);
+    }
+  } catch (const std::exception&) {
+    return reject("a malformed header value");
   }
-  fs::rename(tmp, path);
+  if (!have_ok || !have_kind) return reject("no ok/kind header (cut short)");
+  if (format >= 2 && end_rows < 0) return reject("no end line (cut short)");
+  if (end_rows >= 0 && end_rows != static_cast<long>(r.x.size()))
+    return reject("its end line counts " + std::to_string(end_rows) + " rows, it holds " + std::to_string(r.x.size()));
+  return r;
 }
 
 SimResult read_result_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot read cache file " + path);
-  SimResult r;
-  std::string line;
-  bool header_done = false;
-  while (std::getline(in, line)) {
-    if (line.rfind("# ", 0) == 0) {
-      const auto eq = line.find(" = ");
-      if (eq == std::string::npos) continue;
-      const std::string k = line.substr(2, eq - 2), v = line.substr(eq + 3);
-      if (k == "ok") r.ok = v == "1";
-      else if (k == "error") r.error = v;
-      else if (k == "kind") r.kind = v == "shear" ? SimKind::Shear : SimKind::Iso;
-      else if (k == "e_iso") r.e_iso = std::stod(v);
-      else if (k == "p_iso_kPa") r.p_iso_kPa = std::stod(v);
-      else if (k == "inertial_number") r.inertial_number = std::stod(v);
-      else if (k == "n_particles") r.n_particles = std::stol(v);
-      else if (k == "steps") r.steps = std::stol(v);
-      else if (k == "seconds") r.seconds = std::stod(v);
-      continue;
-    }
-    if (!header_done) {
-      header_done = true;
-      continue;
-    }
-    if (line.empty()) continue;
-    double a, b, c;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf", &a, &b, &c) != 3) throw InputError("corrupt cache file " + path);
-    r.x.push_back(a);
-    r.y1.push_back(b);
-    r.y2.push_back(c);
-  }
-  return r;
+  std::string why;
+  std::optional<SimResult> r = read_cached_result(path, &why);
+  if (!r) throw InputError("cache file " + path + ": " + why);
+  return *r;
 }
 
 SimRunner::SimRunner(const Comm& world, int ranks_per_sim, std::string cache_dir, bool verbose)
@@ -191,7 +220,23 @@ std::string SimRunner::rearranged_sample(const Config& cfg) {
   const std::string key = hash_hex("epoch=" + std::to_string(kCacheEpoch) + "\n" + key_toml(rc));
   const std::string path = cache_ + "/rearranged/" + key + ".h5";
   int have = 0;
-  if (group_.is_master()) have = fs::exists(path) ? 1 : 0;
+  if (group_.is_master()) {
+    have = fs::exists(path) ? 1 : 0;
+    if (have && !checked_samples_.count(path)) {
+      // a sample on disk is a result only when it reads whole with its checksums
+      try {
+        (void)read_checkpoint(path);
+        checked_samples_.insert(path);
+      } catch (const std::exception& e) {
+        std::printf("[calib] cached rearranged sample %s cannot be used (%s): removed, it is made again\n",
+                    path.c_str(), e.what());
+        std::fflush(stdout);
+        std::error_code ec;
+        fs::remove(path, ec);
+        have = 0;
+      }
+    }
+  }
   group_.bcast(&have, sizeof have);
   if (have) return path;
   const std::string dir = cache_ + "/tmp/rearr_" + key + "_" + std::to_string(color_);
@@ -208,7 +253,8 @@ std::string SimRunner::rearranged_sample(const Config& cfg) {
   if (group_.is_master()) {
     try {
       fs::rename(t.last_checkpoint(), path + ".tmp");
-      fs::rename(path + ".tmp", path);
+      commit_file(path + ".tmp", path);
+      checked_samples_.insert(path);
       fs::remove_all(dir);
       if (verbose_) {
         std::printf("[calib] rearranged sample %s (seed %ld, scale %g, RC %g %%) cached in %.0f s\n", key.c_str(),
@@ -329,6 +375,10 @@ SimResult SimRunner::run_one(const SimRequest& r, const std::string& key) {
     res.ok = false;
     res.interrupted = true;
     res.error = e.what();
+  } catch (const StorageError& e) {
+    res.ok = false;
+    res.storage_full = true;  // the storage failed, not the simulation: never cached
+    res.error = e.what();
   } catch (const std::exception& e) {
     res.ok = false;
     res.error = e.what();
@@ -348,7 +398,20 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
   auto path_of = [&](std::size_t i) { return cache_ + "/runs/" + keys[i] + ".csv"; };
   std::vector<char> have(n, 0);
   if (world_.is_master())
-    for (std::size_t i = 0; i < n; ++i) have[i] = fs::exists(path_of(i)) ? 1 : 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!fs::exists(path_of(i))) continue;
+      // an entry that does not read whole is absent: the simulation runs again
+      std::string why;
+      if (read_cached_result(path_of(i), &why)) {
+        have[i] = 1;
+        continue;
+      }
+      std::error_code ec;
+      fs::remove(path_of(i), ec);
+      std::printf("[calib] cache entry %s is incomplete or corrupt (%s): removed, the simulation runs again\n",
+                  path_of(i).c_str(), why.c_str());
+      std::fflush(stdout);
+    }
   world_.bcast_vector(have);
   // distinct missing requests (the same request may appear twice in a batch)
   std::vector<std::size_t> todo;
@@ -407,12 +470,14 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
   }
   bool stop = false;
   long n_done = 0;
+  std::string storage_error;
   for (std::size_t a : order) {
     if (owner[a] != color_) continue;
     if ((stop = group_stop())) break;
     const std::size_t i = todo[a];
     SimResult r = run_one(reqs[i], keys[i]);
-    if ((stop = r.interrupted)) break;  // not cached: the same command runs it again
+    if (r.storage_full) storage_error = r.error;
+    if ((stop = r.interrupted || r.storage_full)) break;  // not cached: the same command runs it again
     ++n_done;
     if (group_.is_master()) {
       write_result_file(path_of(i), r);
@@ -425,6 +490,11 @@ std::vector<SimResult> SimRunner::run(const std::vector<SimRequest>& reqs) {
         std::fflush(stdout);
       }
     }
+  }
+  if (world_.sum(storage_error.empty() ? 0L : 1L) > 0) {
+    if (!storage_error.empty()) std::fprintf(stderr, "[calib] %s\n", storage_error.c_str());
+    throw StorageError("the storage of the simulation cache '" + cache_ +
+                       "' is full; the finished simulations are cached: make room and run the same command again");
   }
   if (const long n_stop = world_.sum(stop ? 1L : 0L); n_stop > 0) {
     const long done = world_.sum(group_.is_master() ? n_done : 0L);

@@ -15,6 +15,8 @@
 ///        iso:   isotropic loading with the Table 2 (shearing) friction through the mean stresses
 ///               p_levels_kPa, each level held by the six-wall servo to isotropic.stress_tol and
 ///               isotropic.unbalanced_tol; result p [kPa], void ratio, eps_v [%] from the first level.
+#include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -46,6 +48,7 @@ class Interrupted : public Error {
 struct SimResult {
   bool ok = false;
   bool interrupted = false; ///< halted by a signal (never cached)
+  bool storage_full = false; ///< a write the storage refused (StorageError; never cached)
   std::string error;
   SimKind kind = SimKind::Shear;
   std::vector<double> x;   ///< shear: eps1 [%]; iso: p [kPa]
@@ -94,12 +97,21 @@ class SimRunner {
   bool verbose_;
   /// Whether this group must stop: a signal recorded on the group master (bcast: one decision per group).
   bool group_stop();
+  std::set<std::string> checked_samples_;  ///< rearranged samples read whole by this process (group master)
   long n_run_ = 0, n_cached_ = 0;
   double sim_seconds_ = 0;
 };
 
-/// Write / read one result file (text: '# key = value' lines, then x,y1,y2 rows).
+/// Format of a cached result file. 2: a '# format = 2' line and a last line '# end = <rows>'.
+inline constexpr long kResultFormat = 2;
+/// Write one result file (text: '# key = value' lines, then x,y1,y2 rows, then '# end = <rows>'),
+/// atomically: <path>.tmp, fsync, rename.
 void write_result_file(const std::string& path, const SimResult& r);
+/// Read one result file; nullopt (and why) when it is not a whole entry: unreadable, a header
+/// without ok/kind, a cut or malformed row, no end line (format 2) or a row count other than its
+/// end line's. Entries of format 1 (no format line, no end line) are read as before.
+std::optional<SimResult> read_cached_result(const std::string& path, std::string* why = nullptr);
+/// read_cached_result that throws InputError naming the file and why.
 SimResult read_result_file(const std::string& path);
 
 }  // namespace dem::calib
