@@ -13,11 +13,13 @@
 #                                 DEM_RETRY_FAILED=1; exit 4. A failed preparation fails its tests
 #                                 the same way, naming it.
 # A status that cannot be read (tools/sweep.py fails, e.g. a python without tomllib or h5py) stops
-# the task with exit 5 before anything runs: nothing is overwritten.
+# the task with exit 5 before anything runs: nothing is overwritten. A complete test is never run
+# again, unless it is named with --redo (a name, not an index): then it starts from the beginning.
 # On SIGTERM, SIGUSR1 or SIGINT it sends SIGUSR1 to the solver (through mpirun/srun, which forward
 # it), which writes a checkpoint and exits 3; this script then exits 3 too.
 #
 #   job_scripts/run_one.sh SWEEPDIR TEST        TEST = a name from SWEEPDIR/tests.txt or its 0-based index
+#   job_scripts/run_one.sh SWEEPDIR NAME --redo run NAME again from the beginning, even when complete
 #   job_scripts/run_one.sh --help | --version
 #
 # Environment (all optional):
@@ -32,16 +34,19 @@
 #   DEM_PREP_WAIT_MESSAGE_S  seconds between the "waiting for preparation" lines (default 60)
 # Each run appends a row to TESTDIR/runs.csv (start, end, wall seconds, exit code, host, ranks,
 # launcher, job id, action) and its output to TESTDIR/run.log; a preparation to _prep/<key>/runs.csv
-# and run.log.
+# and run.log. The row says exit code 'running' while the solver runs; the next runner of the folder
+# turns a 'running' row into 'lost' (its runner was killed or its node failed). runs.csv is rewritten
+# whole (.tmp, sync, rename) under the folder's lock.
 # Exit: 0 complete, 3 halted with a checkpoint (run again to resume), 4 failed before (the test or
-# its preparation), 5 status unreadable, 75 another runner holds the test, 2 bad arguments, else
-# the solver's exit code.
+# its preparation), 5 status unreadable, 74 the storage of the folder is full (make room, run again),
+# 75 another runner holds the test, 2 bad arguments, else the solver's exit code (128 + N: killed by
+# signal N).
 set -u
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(dirname "$here")"
 if [ -n "${DEM_PYTHON:-}" ]; then PY="$DEM_PYTHON"; elif [ -x /usr/bin/python3 ]; then PY=/usr/bin/python3; else PY=python3; fi
 
-usage() { sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
+usage() { sed -n '2,43p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 find_bin() {
   if [ -z "${DEM_BIN:-}" ]; then
     for b in "$repo/build-release/bin/dem_triaxial" "$repo/build/bin/dem_triaxial"; do
@@ -56,10 +61,20 @@ case "${1:-}" in
     echo "job_scripts $(git -C "$repo" describe --always --dirty --tags 2>/dev/null || echo '(not a git checkout)') in $here"
     find_bin; "$DEM_BIN" --version; exit $? ;;
 esac
-[ $# -eq 2 ] || { echo "usage: $0 SWEEPDIR TEST(name or index)   ($0 --help)" >&2; exit 2; }
+redo=0
+if [ $# -eq 3 ] && [ "$3" = --redo ]; then redo=1; set -- "$1" "$2"; fi
+[ $# -eq 2 ] || { echo "usage: $0 SWEEPDIR TEST(name or index) [--redo]   ($0 --help)" >&2; exit 2; }
 sweep="$(cd "$1" 2>/dev/null && pwd)" || { echo "run_one: no sweep folder '$1'" >&2; exit 2; }
-[ -f "$sweep/tests.txt" ] || { echo "run_one: $sweep/tests.txt missing (tools/sweep.py expand first)" >&2; exit 2; }
+if [ ! -f "$sweep/tests.txt" ] || [ ! -f "$sweep/sweep.json" ]; then
+  echo "run_one: $sweep is not an expanded sweep (no tests.txt and sweep.json: tools/sweep.py expand SWEEP.toml $1 first)" >&2
+  [ -f "$sweep/config.toml" ] && [ -f "$(dirname "$sweep")/tests.txt" ] &&
+    echo "run_one: $sweep looks like a test folder: job_scripts/run_one.sh $(dirname "$sweep") $(basename "$sweep")" >&2
+  exit 2
+fi
 test="$2"
+if [ "$redo" -eq 1 ] && [[ "$test" =~ ^[0-9]+$ ]]; then
+  echo "run_one: --redo runs a test again from the beginning: name it (got the index '$test')" >&2; exit 2
+fi
 if [[ "$test" =~ ^[0-9]+$ ]]; then
   name="$(sed -n "$((test + 1))p" "$sweep/tests.txt")"
   [ -n "$name" ] || { echo "run_one: index $test is past the end of $sweep/tests.txt" >&2; exit 2; }
@@ -94,6 +109,32 @@ got_signal=0
 forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
 trap forward TERM USR1 INT
 
+# runs.csv of a folder, rewritten whole under its lock: FILE.tmp, sync, rename (a failed write,
+# e.g. a full disk, leaves the old file).
+csv_commit() {  # FILE LINES...
+  local f="$1"; shift
+  { printf '%s\n' "$@" > "$f.tmp" && sync "$f.tmp" 2>/dev/null && mv -f "$f.tmp" "$f"; } ||
+    { rm -f "$f.tmp"; echo "run_one: cannot write $f (disk full?)" >&2; return 1; }
+}
+# A 'running' row with no runner left (the lock is ours): that runner was killed or its node failed.
+mark_lost() {  # DIR
+  local f="$1/runs.csv" rows=() i n=0 IFS=,
+  [ -f "$f" ] || return 0
+  mapfile -t rows < "$f"
+  for i in "${!rows[@]}"; do
+    local -a c
+    read -r -a c <<< "${rows[$i]}"
+    if [ "$i" -gt 0 ] && [ "${c[4]:-}" = running ]; then
+      c[4]=lost; c[9]="${c[9]:-} (its runner ended without recording an exit: killed or its node failed)"
+      rows[$i]="${c[*]}"; n=$((n + 1))
+    fi
+  done
+  [ "$n" -eq 0 ] && return 0
+  unset IFS
+  csv_commit "$f" "${rows[@]}" &&
+    echo "[run_one] $(basename "$1"): $n earlier run(s) ended without recording an exit (runner killed or node failed): 'lost' in runs.csv"
+}
+
 # The status of a test or preparation folder; a query that fails, or an answer that is not a
 # status, stops the task (exit 5): acting on a wrong status could redo and overwrite finished work.
 read_status() {
@@ -127,11 +168,18 @@ run_solver() {
       # shellcheck disable=SC2206
       cmd=(srun -n "$DEM_RANKS" ${DEM_SRUN_ARGS:---mpi=pmix} "${solver[@]}") ;;
   esac
-  [ -f "$d/runs.csv" ] || echo "attempt,start_utc,end_utc,wall_seconds,exit_code,host,ranks,launcher,job_id,action" > "$d/runs.csv"
-  local attempt start_utc t0 t1
-  attempt=$(( $(wc -l < "$d/runs.csv") ))
+  local rows=() attempt start_utc t0 t1 row
+  [ -f "$d/runs.csv" ] && mapfile -t rows < "$d/runs.csv"
+  [ "${#rows[@]}" -gt 0 ] || rows=("attempt,start_utc,end_utc,wall_seconds,exit_code,host,ranks,launcher,job_id,action")
+  attempt=${#rows[@]}
   start_utc="$(date -u +%Y-%m-%dT%H:%M:%SZ)"
   t0="$(date +%s.%N)"
+  row="$attempt,$start_utc,,,running,$(hostname),$DEM_RANKS,$launch,$job_id,$action"
+  if ! csv_commit "$d/runs.csv" "${rows[@]}" "$row"; then
+    rc=74; wall=0
+    echo "[run_one] $(basename "$d"): not started: $d/runs.csv cannot be written (the storage of $d is full?)" >&2
+    return
+  fi
   echo "[run_one] $(basename "$d"): $action on $DEM_RANKS rank(s) ($launch), attempt $attempt, $(hostname), job $job_id"
   { echo; echo "=== $start_utc attempt $attempt: $action: ${cmd[*]}"; } >> "$d/run.log"
   # own session: a terminal's Ctrl-C reaches only this script, which asks for a checkpoint (mpirun
@@ -144,7 +192,19 @@ run_solver() {
   child=""
   t1="$(date +%s.%N)"
   wall="$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')"
-  echo "$attempt,$start_utc,$(date -u +%Y-%m-%dT%H:%M:%SZ),$wall,$rc,$(hostname),$DEM_RANKS,$launch,$job_id,$action" >> "$d/runs.csv"
+  csv_commit "$d/runs.csv" "${rows[@]}" \
+    "$attempt,$start_utc,$(date -u +%Y-%m-%dT%H:%M:%SZ),$wall,$rc,$(hostname),$DEM_RANKS,$launch,$job_id,$action" ||
+    echo "[run_one] $(basename "$d"): its exit ($rc) is not in runs.csv (the row stays 'running')" >&2
+}
+
+# What an exit code of the solver means, for the messages.
+exit_meaning() {  # RC
+  case "$1" in
+    74) echo "the storage of the folder is full (nothing marked failed; the last good checkpoint is kept: make room, then run again)" ;;
+    75) echo "another runner holds it" ;;
+    *) if [ "$1" -gt 128 ]; then echo "killed by signal $(( $1 - 128 )) ($(kill -l $(( $1 - 128 )) 2>/dev/null || echo '?'))"
+       else echo "dem_triaxial exited $1"; fi ;;
+  esac
 }
 
 # one runner per test at a time (a requeued task may start while an old one is still ending)
@@ -152,14 +212,20 @@ exec 9>"$dir/.run.lock"
 if ! flock -n 9; then echo "run_one: $name is being run by another runner" >&2; exit 75; fi
 
 read_status "$dir"
-case "$status" in
-  complete*) echo "[run_one] $name: complete, skipped"; exit 0 ;;
-  failed*)
-    if [ "${DEM_RETRY_FAILED:-0}" != 1 ]; then
-      echo "[run_one] $name: $status (not retried; DEM_RETRY_FAILED=1 to run it again)" >&2; exit 4
-    fi ;;
-esac
+mark_lost "$dir"
+if [ "$redo" -eq 1 ]; then
+  echo "[run_one] $name: $status; run again from the beginning (--redo)"
+else
+  case "$status" in
+    complete*) echo "[run_one] $name: complete, skipped"; exit 0 ;;
+    failed*)
+      if [ "${DEM_RETRY_FAILED:-0}" != 1 ]; then
+        echo "[run_one] $name: $status (not retried; DEM_RETRY_FAILED=1 to run it again)" >&2; exit 4
+      fi ;;
+  esac
+fi
 ckpt="$(ls "$dir"/checkpoints/ckpt_*.h5 2>/dev/null | tail -n 1)"
+[ "$redo" -eq 1 ] && ckpt=""
 prep=""
 [ -f "$sweep/preparations.txt" ] && prep="$(awk -v t="$name" '$1 == t { print $2 }' "$sweep/preparations.txt")"
 
@@ -181,6 +247,7 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
     [ "$got_signal" -eq 1 ] && { echo "[run_one] $name: stopped while waiting for preparation $prep"; exit 3; }
   fi
   read_status "$pdir"
+  mark_lost "$pdir"
   pstatus="$status"
   case "$pstatus" in
     "stopped after isotropic"*) ;;
@@ -197,7 +264,11 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
     case "$rc" in
       0) ;;
       3) echo "[run_one] $name: preparation $prep checkpointed and halted after ${wall} s (run again to resume)"; exit 3 ;;
-      *) echo "[run_one] $name: preparation $prep FAILED: dem_triaxial exited $rc after ${wall} s; last lines of $pdir/run.log:" >&2
+      *) if [ "$rc" -eq 74 ] || [ "$rc" -gt 128 ]; then
+           echo "[run_one] $name: preparation $prep stopped after ${wall} s: $(exit_meaning "$rc"); $pdir; last lines of its run.log:" >&2
+         else
+           echo "[run_one] $name: preparation $prep FAILED: dem_triaxial exited $rc after ${wall} s; last lines of $pdir/run.log:" >&2
+         fi
          tail -n 5 "$pdir/run.log" >&2; exit "$rc" ;;
     esac
     read_status "$pdir"
@@ -209,17 +280,23 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
   flock -u 8
   exec 8>&-
   from_sample=(--from-sample "$pdir/sample.h5")
+elif [ -n "$prep" ] && [ -f "$sweep/_prep/$prep/sample.h5" ]; then
+  # resuming: the test's own checkpoint comes first; the sample is there for when none of them is
+  # good (the solver sets a damaged one aside and then shears from the sample again)
+  from_sample=(--from-sample "$sweep/_prep/$prep/sample.h5")
 fi
 
-if [ -n "$ckpt" ]; then action="resume $(basename "$ckpt")"
+restart=(--restart auto)
+if [ "$redo" -eq 1 ]; then action="redo (--redo)"; restart=()
+elif [ -n "$ckpt" ]; then action="resume $(basename "$ckpt")"
 elif [ -n "$prep" ]; then action="shear from _prep/$prep"
 else action="start"; fi
-run_solver "$dir" "$action" "$DEM_BIN" "$dir/config.toml" --set "output.dir=$dir" --restart auto "${from_sample[@]}" --overwrite
+run_solver "$dir" "$action" "$DEM_BIN" "$dir/config.toml" --set "output.dir=$dir" "${restart[@]}" "${from_sample[@]}" --overwrite
 trap - TERM USR1 INT
 case "$rc" in
   0) echo "[run_one] $name: complete after ${wall} s" ;;
   3) echo "[run_one] $name: checkpointed and halted after ${wall} s (run again to resume)" ;;
-  *) echo "[run_one] $name: dem_triaxial exited $rc after ${wall} s; last lines of $dir/run.log:" >&2
+  *) echo "[run_one] $name: $(exit_meaning "$rc") after ${wall} s ($dir); last lines of its run.log:" >&2
      tail -n 5 "$dir/run.log" >&2 ;;
 esac
 exit "$rc"
