@@ -38,6 +38,10 @@ wait "$child"
 rc=$?
 trap - USR1 TERM INT
 echo "[slurm_task] run_one.sh exited $rc (signal received: $got_signal) at $(date -u +%FT%TZ)"
+if [ "$rc" -eq 74 ]; then
+  echo "[slurm_task] the storage of the test's folder is full: not requeued (make room, then submit again)" >&2
+  exit 74
+fi
 if [ "$rc" -eq 3 ]; then
   restarts="${SLURM_RESTART_COUNT:-0}"
   if [ "$restarts" -ge "${DEM_MAX_REQUEUE:-50}" ]; then

@@ -26,7 +26,8 @@ case "$1" in
   -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
   --version) exec "$here/run_one.sh" --version ;;
 esac
-sweep="$(cd "$1" && pwd)"; shift
+sweep="$(cd "$1" 2>/dev/null && pwd)" || { echo "submit_slurm: no sweep folder '$1'; nothing submitted" >&2; exit 2; }
+shift
 ranks=1; tlimit=24:00:00; lead=300; maxpar=""; part=""; all=0; dry=0; launch=mpirun; extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -43,7 +44,10 @@ while [ $# -gt 0 ]; do
     *) echo "submit_slurm: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
-[ -f "$sweep/tests.txt" ] || { echo "submit_slurm: $sweep/tests.txt missing" >&2; exit 2; }
+if [ ! -f "$sweep/tests.txt" ] || [ ! -f "$sweep/sweep.json" ]; then
+  echo "submit_slurm: $sweep is not an expanded sweep (no tests.txt and sweep.json: tools/sweep.py expand SWEEP.toml $sweep first); nothing submitted" >&2
+  exit 2
+fi
 n=$(grep -c . "$sweep/tests.txt")
 if [ "$all" -eq 1 ]; then
   indices="0-$((n - 1))"

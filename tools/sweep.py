@@ -207,10 +207,9 @@ def cmd_expand(a):
         old = json.load(open(os.path.join(out, "sweep.json"))) if os.path.exists(os.path.join(out, "sweep.json")) else {}
         if old.get("fixed") != fixed or old.get("set") != sets or old.get("axes") != axes or old.get("base") != base:
             sys.exit(f"{out} already holds a different sweep (pass --force to rewrite its configs)")
-    fresh = not os.path.exists(out)  # an invalid sweep leaves no folder it made behind
-    os.makedirs(out, exist_ok=True)
     dem = None if a.no_validate else find_dem(a.dem)
 
+    # every name is made and checked before anything is written: a sweep refused here leaves no trace
     keys = list(axes)
     tests = []
     for index, combo in enumerate(itertools.product(*(axes[k] for k in keys))):
@@ -224,7 +223,13 @@ def cmd_expand(a):
     names = [t[1] for t in tests]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        sys.exit(f"name_template '{template}' gives duplicate names: {', '.join(dup)}")
+        clash = "; ".join(f"{n} = " + " and ".join("(" + ", ".join(f"{k} = {num(v)}" for k, v in t[2].items()) + ")"
+                                                   for t in tests if t[1] == n) for n in dup)
+        sys.exit(f"{a.sweep}: name_template '{template}' gives duplicate names (two or more tests, one name): {clash}; give the "
+                 f"template a placeholder that tells them apart (e.g. {{index}}) or remove the repeated axis value; "
+                 f"nothing written")
+    fresh = not os.path.exists(out)  # an invalid sweep leaves no folder it made behind
+    os.makedirs(out, exist_ok=True)
 
     for index, name, point, cfg in tests:
         d = os.path.join(out, name)
