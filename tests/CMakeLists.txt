@@ -246,7 +246,30 @@ add_test(NAME sweep_slurm_array
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_slurm.py --repo ${CMAKE_SOURCE_DIR}
           --dem $<TARGET_FILE:dem_triaxial> --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_slurm)
 set_tests_properties(sweep_slurm_array PROPERTIES LABELS "slurm;sweep" PROCESSORS 2 SKIP_RETURN_CODE 77
-  TIMEOUT 1800 ENVIRONMENT "${DEM_SWEEP_ENV}")  # TIMEOUT: a safety net for hung daemons only
+  TIMEOUT 1800 RESOURCE_LOCK slurm_cluster ENVIRONMENT "${DEM_SWEEP_ENV}")  # TIMEOUT: a safety net for hung daemons only
+# Chaos test of the batch layer (issue 28): 8 tiny tests (2 shared preparations) run by the local
+# runner, and by a real single-node SLURM, while a seeded driver kills ranks, mpirun and task
+# scripts, signals runners, requeues tasks, starts a second runner, damages checkpoints, fills a
+# test's disk (its own tmpfs) and makes the status query fail; every result must equal an
+# uninterrupted run bit for bit, no finished result may be written again, every fault must show in
+# runs.csv or a log (tests/sweep/test_chaos.py). The SLURM one is skipped (77) only when slurm-wlm
+# and munge cannot be installed.
+add_test(NAME sweep_bad_input
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_bad_input.py --repo ${CMAKE_SOURCE_DIR}
+          --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_bad_input)
+# Fails unless a runner on a folder that is not a sweep, a sweep with two tests of one name and an
+# --only/--redo naming no test each end with one message, nothing started and nothing written.
+set_tests_properties(sweep_bad_input PROPERTIES LABELS "badinput;sweep")
+add_test(NAME sweep_chaos_local
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_chaos.py --repo ${CMAKE_SOURCE_DIR}
+          --dem $<TARGET_FILE:dem_triaxial> --mode local --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_chaos_local)
+set_tests_properties(sweep_chaos_local PROPERTIES LABELS "chaos" PROCESSORS 2 TIMEOUT 1800
+  ENVIRONMENT "${DEM_SWEEP_ENV}")
+add_test(NAME sweep_chaos_slurm
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/test_chaos.py --repo ${CMAKE_SOURCE_DIR}
+          --dem $<TARGET_FILE:dem_triaxial> --mode slurm --work ${CMAKE_CURRENT_BINARY_DIR}/sweep_chaos_slurm)
+set_tests_properties(sweep_chaos_slurm PROPERTIES LABELS "chaos;slurm" PROCESSORS 2 SKIP_RETURN_CODE 77 TIMEOUT 1800
+  RESOURCE_LOCK slurm_cluster ENVIRONMENT "${DEM_SWEEP_ENV}")
 
 # issue 27: units on every output column (results.h5 attributes, timeseries.csv name suffixes, the
 # table of docs/outputs.md, checked on a tiny real run), the command line of tools/calib_report.py,

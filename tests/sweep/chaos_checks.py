@@ -1,0 +1,102 @@
+"""What the chaos test (tests/sweep/test_chaos.py) checks on the sweep it attacks: that a complete
+result, once seen, is never written again (Watch: inode and sha256 of its files, its runs.csv rows),
+that no fault turns into a 'failed' status, and that every result equals the uninterrupted
+reference bit for bit (same_bits)."""
+import hashlib
+import os
+
+import h5py
+
+import checks
+
+
+def sha256(p):
+    h = hashlib.sha256()
+    with open(p, "rb") as fh:
+        for b in iter(lambda: fh.read(1 << 20), b""):
+            h.update(b)
+    return h.hexdigest()
+
+
+def read_status(d):
+    try:
+        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
+            s = f.attrs.get("status", "")
+    except (OSError, KeyError):
+        return None  # (renamed over while opening: read again at the next poll)
+    return s.decode() if isinstance(s, bytes) else str(s)
+
+
+class Watch:
+    """Every test folder and shared preparation of a sweep, polled: the first time a folder holds a
+    finished result (a test: status 'complete'; a preparation: 'stopped after isotropic' with its
+    sample.h5) its files' inodes and sha256 and its runs.csv row count are recorded; any later
+    change of them is a violation. A 'failed' status seen at any poll is recorded too."""
+
+    def __init__(self, sweep, names, preps):
+        self.dirs = {n: ("test", os.path.join(sweep, n)) for n in names}
+        self.dirs.update({f"_prep/{k}": ("prep", os.path.join(sweep, "_prep", k)) for k in sorted(set(preps.values()))})
+        self.seen_ino = {}
+        self.done = {}  # label -> {"files": {name: (ino, sha)}, "rows": n}
+        self.violations = []
+        self.failed = {}
+
+    def files_of(self, kind):
+        return ("results.h5", "timeseries.csv") + (("sample.h5",) if kind == "prep" else ())
+
+    def poll(self):
+        for label, (kind, d) in self.dirs.items():
+            try:
+                ino = os.stat(os.path.join(d, "results.h5")).st_ino
+            except OSError:
+                continue
+            if self.seen_ino.get(label) == ino:
+                continue
+            if label in self.done:
+                self.violations.append(f"{label}: results.h5 replaced after it was finished (inode "
+                                       f"{self.done[label]['files']['results.h5'][0]} -> {ino})")
+                self.seen_ino[label] = ino
+                continue
+            st = read_status(d)
+            if st is None:
+                continue
+            self.seen_ino[label] = ino
+            if st.startswith("failed"):
+                self.failed[label] = st
+            finished = st == "complete" if kind == "test" else (
+                st.startswith("stopped after isotropic") and os.path.exists(os.path.join(d, "sample.h5")))
+            if finished:
+                self.done[label] = {"files": {f: (os.stat(os.path.join(d, f)).st_ino, sha256(os.path.join(d, f)))
+                                              for f in self.files_of(kind)},
+                                    "rows": len(checks.runs(d))}
+
+    def final(self):
+        """Violations after a last poll: a finished folder's files changed or a run added to it."""
+        self.poll()
+        out = list(self.violations)
+        for label, rec in self.done.items():
+            kind, d = self.dirs[label]
+            for f, (ino, sha) in rec["files"].items():
+                p = os.path.join(d, f)
+                now = (os.stat(p).st_ino, sha256(p)) if os.path.exists(p) else None
+                if now != (ino, sha):
+                    out.append(f"{label}/{f} changed after the folder was finished")
+            rows = checks.runs(d)
+            if len(rows) != rec["rows"]:
+                out.append(f"{label}: {len(rows) - rec['rows']} run(s) started after it was finished "
+                           f"({[r['action'] for r in rows[rec['rows']:]]})")
+        return out
+
+
+def same_bits(d_ref, d):
+    """'' when every /timeseries dataset of d/results.h5 and d/timeseries.csv equal d_ref's bit for
+    bit, else what differs."""
+    tr, ti = checks.timeseries(d_ref), checks.timeseries(d)
+    diff = sorted(k for k in set(tr) | set(ti) if k not in tr or k not in ti or tr[k].shape != ti[k].shape
+                  or tr[k].dtype != ti[k].dtype or tr[k].tobytes() != ti[k].tobytes())
+    if diff:
+        return f"/timeseries differs: {diff[:6]}"
+    with open(os.path.join(d_ref, "timeseries.csv"), "rb") as a, open(os.path.join(d, "timeseries.csv"), "rb") as b:
+        if a.read() != b.read():
+            return "timeseries.csv differs"
+    return ""
