@@ -21,7 +21,12 @@
 #include "dem/sim/triaxial_test.hpp"
 
 int main(int argc, char** argv) {
+  // From the first instant: a halt signal (a batch system's time limit, run_one.sh passing one on)
+  // that arrives while the run reads its checkpoint or makes its sample is recorded, and the run
+  // halts with a checkpoint at its first step, instead of the signal ending the process.
+  dem::install_halt_signal_handlers();
   dem::MpiEnv env(argc, argv);
+  dem::install_halt_signal_handlers();
   const dem::Comm world = dem::Comm::world();
   CLI::App app{"True triaxial DEM test of sand-rubber mixtures (rolling-resistance linear contacts, servo walls)"};
   std::string config_path;
