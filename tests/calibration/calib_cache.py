@@ -1,5 +1,5 @@
 """Reading dem_calibrate's simulation cache in the calibration tests (src/calib/sim_runner.cpp
-write_result_file: '# key = value' header lines, then x,y1,y2 rows)."""
+write_result_file: '# key = value' header lines, then x,y1,y2 rows, then '# end = <rows>')."""
 import glob
 import os
 
@@ -21,3 +21,10 @@ def cached_results(cache):
                         pass  # the column-name line
         out.append((f, h, rows))
     return out
+
+
+def whole(h, rows):
+    """Whether a cached entry is whole: its end line counts its rows (format 2; format 1 has none)."""
+    if h.get("format", "1") == "1":
+        return "ok" in h and "kind" in h
+    return "end" in h and h["end"].isdigit() and int(h["end"]) == len(rows)
