@@ -16,6 +16,7 @@
 #include "dem/core/error.hpp"
 #include "dem/core/version.hpp"
 #include "dem/io/checkpoint.hpp"
+#include "dem/io/folder_lock.hpp"
 #include "dem/parallel/comm.hpp"
 #include "dem/sim/preparation.hpp"
 #include "dem/sim/triaxial_test.hpp"
@@ -86,6 +87,8 @@ int main(int argc, char** argv) {
       dem::Config probe = cfg;
       for (const auto& s : sets) probe.set_override(s);
       // (a newer checkpoint that fails its checks is named and the previous one used)
+      // the folder's owner first: nothing is read there while another solver writes it
+      dem::hold_folder_lock(world, probe.get_string("output.dir"), dem::kFolderLockWaitS, opt.quiet);
       std::string text;
       const std::string ck = dem::latest_good_checkpoint(world, probe.get_string("output.dir") + "/checkpoints", &text,
                                                          &opt.unusable_checkpoints);
@@ -142,6 +145,9 @@ int main(int argc, char** argv) {
   } catch (const dem::InputError& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 2;
+  } catch (const dem::BusyError& e) {
+    if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+    return dem::kExitBusy;
   } catch (const std::exception& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 1;

@@ -8,6 +8,7 @@
 
 #include "dem/core/error.hpp"
 #include "dem/io/checkpoint.hpp"
+#include "dem/io/folder_lock.hpp"
 #include "dem/io/h5.hpp"
 #include "dem/io/storage.hpp"
 #include "dem/particles/sample_generator.hpp"
@@ -52,6 +53,7 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
     : comm_(comm), cfg_(std::move(cfg)), opt_(std::move(opt)) {
   cfg_.validate();
   dir_ = cfg_.get_string("output.dir");
+  lock_output_folder();
   const Psd sand(cfg_.get_table("sample.sand_psd"), "sample.sand_psd");
   d50_ = sand.quantile(0.5);
   rho_sand_ = cfg_.get_real("sample.density_sand");
@@ -70,7 +72,11 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
   }
 }
 
-TriaxialTest::~TriaxialTest() = default;
+TriaxialTest::~TriaxialTest() {
+  if (comm_.is_master()) release_folder_lock(dir_);
+}
+
+void TriaxialTest::lock_output_folder() { hold_folder_lock(comm_, dir_, kFolderLockWaitS, opt_.quiet); }
 
 void TriaxialTest::prepare_output_folder() {
   // Refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0. Called once
@@ -130,6 +136,7 @@ void TriaxialTest::make_output_folders(bool clear) {
   }
   comm_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
+  lock_output_folder();  // (a folder made just now)
 }
 
 SimSettings TriaxialTest::sim_settings(double dt) const {

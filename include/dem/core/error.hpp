@@ -41,4 +41,11 @@ class StorageError : public Error {
   using Error::Error;
 };
 
+/// The output folder is being written by another solver process (its lock is held): nothing was
+/// read or written there (exit code 75).
+class BusyError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace dem

@@ -69,6 +69,9 @@ inline constexpr int kExitFault = 4;   ///< a numerical fault was diagnosed (Fau
 /// The storage of the output folder is full (StorageError): nothing is marked failed, the last good
 /// checkpoint is kept; resume with --restart auto once there is room (sysexits' EX_IOERR).
 inline constexpr int kExitStorage = 74;
+/// Another solver holds the output folder (BusyError): nothing was done (sysexits' EX_TEMPFAIL).
+inline constexpr int kExitBusy = 75;
+inline constexpr double kFolderLockWaitS = 15.0;
 
 /// Halt signals (SIGTERM, SIGINT, SIGUSR1): once installed, a signal does not end the process; it
 /// is recorded, and a running TriaxialTest checkpoints and returns kExitHalted at its next step.
@@ -95,6 +98,9 @@ class TriaxialTest {
 
  private:
   static bool holds_results(const std::string& dir);
+  /// Collective: hold_folder_lock (io/folder_lock.hpp) of the output folder, waiting up to
+  /// kFolderLockWaitS seconds; the destructor releases it.
+  void lock_output_folder();
   void prepare_output_folder();
   void clear_output_folder();
   /// Rank 0 creates output.dir/snapshots and /checkpoints (after removing an earlier run's results
