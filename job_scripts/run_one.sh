@@ -177,7 +177,7 @@ run_solver() {
   row="$attempt,$start_utc,,,running,$(hostname),$DEM_RANKS,$launch,$job_id,$action"
   if ! csv_commit "$d/runs.csv" "${rows[@]}" "$row"; then
     rc=74; wall=0
-    echo "[run_one] $(basename "$d"): not started: $d/runs.csv cannot be written (the storage of $d is full?)" >&2
+    echo "[run_one] $(basename "$d"): not started: $d/runs.csv cannot be written" >&2
     return
   fi
   echo "[run_one] $(basename "$d"): $action on $DEM_RANKS rank(s) ($launch), attempt $attempt, $(hostname), job $job_id"
@@ -198,10 +198,10 @@ run_solver() {
 }
 
 # What an exit code of the solver means, for the messages.
-exit_meaning() {  # RC
+exit_meaning() {  # RC DIR
   case "$1" in
-    74) echo "the storage of the folder is full (nothing marked failed; the last good checkpoint is kept: make room, then run again)" ;;
-    75) echo "another runner holds it" ;;
+    74) echo "the storage of $2 is full (exit 74: nothing is marked failed, the last good checkpoint is kept; make room, then run again)" ;;
+    75) echo "another runner or solver holds $2 (nothing was done)" ;;
     *) if [ "$1" -gt 128 ]; then echo "killed by signal $(( $1 - 128 )) ($(kill -l $(( $1 - 128 )) 2>/dev/null || echo '?'))"
        else echo "dem_triaxial exited $1"; fi ;;
   esac
@@ -265,7 +265,7 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
       0) ;;
       3) echo "[run_one] $name: preparation $prep checkpointed and halted after ${wall} s (run again to resume)"; exit 3 ;;
       *) if [ "$rc" -eq 74 ] || [ "$rc" -gt 128 ]; then
-           echo "[run_one] $name: preparation $prep stopped after ${wall} s: $(exit_meaning "$rc"); $pdir; last lines of its run.log:" >&2
+           echo "[run_one] $name: preparation $prep stopped after ${wall} s: $(exit_meaning "$rc" "$pdir"); last lines of its run.log:" >&2
          else
            echo "[run_one] $name: preparation $prep FAILED: dem_triaxial exited $rc after ${wall} s; last lines of $pdir/run.log:" >&2
          fi
@@ -296,7 +296,7 @@ trap - TERM USR1 INT
 case "$rc" in
   0) echo "[run_one] $name: complete after ${wall} s" ;;
   3) echo "[run_one] $name: checkpointed and halted after ${wall} s (run again to resume)" ;;
-  *) echo "[run_one] $name: $(exit_meaning "$rc") after ${wall} s ($dir); last lines of its run.log:" >&2
+  *) echo "[run_one] $name: $(exit_meaning "$rc" "$dir") after ${wall} s; last lines of $dir/run.log:" >&2
      tail -n 5 "$dir/run.log" >&2 ;;
 esac
 exit "$rc"
