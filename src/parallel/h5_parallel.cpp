@@ -42,8 +42,11 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   H5Pset_create_intermediate_group(lcpl, 1);
   hid_t d = H5Dcreate2(m.file, name.c_str(), type_of<T>(), fspace, lcpl, H5P_DEFAULT, H5P_DEFAULT);
   H5Pclose(lcpl);
-  if (d < 0) {
-    note_write_error(errno);
+  if (d < 0) note_write_error(errno);
+  // a failure on one rank is a failure on all: every rank leaves the collective writes together
+  if (m.comm.sum(d < 0 ? 1L : 0L) != 0) {
+    if (d >= 0) H5Dclose(d);
+    H5Sclose(fspace);
     throw Error(m.path + ": cannot create dataset '" + name + "'");
   }
   if (total == 0) {
@@ -67,22 +70,19 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   H5Pclose(xfer);
   H5Sclose(mspace);
   H5Sclose(fspace);
+  if (rc < 0) note_write_error(errno);
   H5Dclose(d);
-  if (rc < 0) {
-    note_write_error(errno);
-    throw Error(m.path + ": collective write of '" + name + "' failed");
-  }
+  if (m.comm.sum(rc < 0 ? 1L : 0L) != 0) throw Error(m.path + ": collective write of '" + name + "' failed");
 }
 
 void attr_any(ParallelH5Writer::Impl& m, const std::string& name, hid_t type, const void* v) {
   hid_t space = H5Screate(H5S_SCALAR);
   hid_t a = H5Acreate2(m.file, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
-  if (a < 0 || H5Awrite(a, type, v) < 0) {
-    note_write_error(errno);
-    throw Error(m.path + ": cannot write attribute '" + name + "'");
-  }
-  H5Aclose(a);
+  const bool bad = a < 0 || H5Awrite(a, type, v) < 0;
+  if (bad) note_write_error(errno);
+  if (a >= 0) H5Aclose(a);
   H5Sclose(space);
+  if (m.comm.sum(bad ? 1L : 0L) != 0) throw Error(m.path + ": cannot write attribute '" + name + "'");
 }
 }  // namespace
 

@@ -301,7 +301,9 @@ class Faults:
         if not c:
             return None
         d = self.rng.choice(sorted(c))
-        before = sorted(os.path.basename(p) for p in glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
+        # the good checkpoints before (one this test damaged itself is not one the full disk may keep)
+        before = sorted(os.path.basename(p) for p in glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5"))
+                        if p not in self.corrupted)
         leave = self.rng.choice([0, 32768])  # nothing at all, or room for the small files only
         n0 = full_messages(d, self.logs())
         n = fill(d, leave)

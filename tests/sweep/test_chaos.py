@@ -5,12 +5,13 @@ result compared with an uninterrupted run of the same sweep.
 
   1. The sweep expanded twice: ref/ and chaos/. ref/ is run by job_scripts/run_local.sh without
      faults (the reference).
-  2. chaos/ is run by the local runner (--mode local: run_local.sh, restarted whenever it ends, each
-     time with -j 2 -n 1 or -j 1 -n 2) or by the real SLURM of tests/sweep/slurm_cluster.py (--mode
-     slurm: submit_slurm.sh, submitted again whenever the array has left the queue with tests not
-     complete). Two of its test folders are small tmpfs mounts (a full disk can be made there).
-     DEM_PYTHON is a wrapper whose status query fails while a flag file exists.
-  3. Meanwhile, with a seeded random generator (--seed), a fault every 0.3-1 s (chaos_faults.py:
+  2. chaos/ is run by the local runner (--mode local: run_local.sh, restarted whenever it ends,
+     with -j 1 -n 2 and -j 2 -n 1 in turn) or by the real SLURM of tests/sweep/slurm_cluster.py
+     (--mode slurm: submit_slurm.sh, submitted again whenever the array has left the queue with
+     tests not complete; 1 rank a task, under mpirun). Two of its test folders are small tmpfs
+     mounts (a full disk can be made there). DEM_PYTHON is a wrapper whose status query fails while
+     a flag file exists.
+  3. Meanwhile, with a seeded random generator (--seed), a fault every 0.25-0.8 s (chaos_faults.py:
      SIGKILL of a rank, of mpirun, of the task script; SIGTERM/SIGUSR1 to a runner or the SLURM time
      limit's signal; a requeue of a running task, twice; a second runner on the folder; a checkpoint
      truncated or overwritten; a full disk; a failing status query) until each kind has been
@@ -103,7 +104,10 @@ class Campaign:
         return any(r == role for _, _, r, _ in self.procs)
 
     def run_local(self, role, rec=None):
-        jn = self.rng.choice([["-j", "2", "-n", "1"], ["-j", "1", "-n", "2"]])
+        """run_local.sh on the sweep: 1 test at a time on 2 ranks (mpirun) and 2 tests at a time on 1
+        rank (no mpirun), in turn."""
+        self.n_runners = getattr(self, "n_runners", 0) + 1
+        jn = ["-j", "1", "-n", "2"] if self.n_runners % 2 else ["-j", "2", "-n", "1"]
         return self.start([os.path.join(self.a.repo, "job_scripts", "run_local.sh"), self.sweep] + jn, role, rec)
 
     # ---- SLURM
@@ -133,12 +137,19 @@ class Campaign:
         return {k: n - self.done[k] for k, n in self.plan.items() if self.done[k] < n}
 
     def inject(self):
+        """One fault on a target that exists now: the kinds needing a folder in a particular state
+        first, then the others, most remaining first (ties in random order)."""
         left = self.remaining()
-        order = [k for k in FIRST if k in left] + self.rng.sample(sorted(set(left) - set(FIRST)), len(set(left) - set(FIRST)))
+        rest = sorted(set(left) - set(FIRST), key=lambda k: (-left[k], self.rng.random()))
+        order = [k for k in FIRST if k in left] + rest
         snap = chaos_procs.Snapshot(self.sweep)
+        placed = sum(self.done.values())
         for k in order:
             if k == "second_runner":
                 if self.mode == "local" and not self.running("runner"):
+                    continue
+                # under SLURM a second runner takes tests from the array: not before half the faults
+                if self.mode == "slurm" and placed < sum(self.plan.values()) // 2:
                     continue
                 rec = self.faults._record("second_runner", "another run_local.sh on the same sweep folder", [])
                 self.run_local("second_runner", rec)
@@ -185,7 +196,7 @@ class Campaign:
                     self.next_squeue = 0.0
                     restart_at = now + 3.0
             if self.remaining() and now >= next_fault:
-                next_fault = now + (self.rng.uniform(0.3, 1.0) if self.inject() else 0.1)
+                next_fault = now + (self.rng.uniform(0.25, 0.8) if self.inject() else 0.1)
             elif "full_disk" in self.remaining() and now >= next_look:
                 # a full disk needs its folder running with a checkpoint already: looked for every 0.2 s
                 next_look = now + 0.2
@@ -195,9 +206,9 @@ class Campaign:
                 if not self.faults.busy():
                     break
             if self.complete() and self.remaining() and not self.faults.busy():
-                self.unplaced = sorted(self.remaining())
                 break
             time.sleep(0.05)
+        self.unplaced = sorted(self.remaining())
         print(f"[chaos] campaign: {time.time() - t0:.1f} s", flush=True)
 
 

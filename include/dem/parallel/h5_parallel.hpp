@@ -2,7 +2,9 @@
 /// Collective parallel-HDF5 output (MPI-IO driver): every rank writes its rows of a dataset in one
 /// collective call, rows concatenated in rank order. Used for checkpoints, so that writing scales
 /// with the rank count. Metadata operations (datasets, attributes) are collective: every rank
-/// calls them with the same arguments.
+/// calls them with the same arguments. A write that fails on one rank (a full device reports to
+/// the rank whose write failed) throws on every rank together, so that none is left waiting in
+/// the next collective call.
 #include <cstdint>
 #include <memory>
 #include <string>
