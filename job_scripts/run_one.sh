@@ -135,6 +135,16 @@ mark_lost() {  # DIR
     echo "[run_one] $(basename "$1"): $n earlier run(s) ended without recording an exit (runner killed or node failed): 'lost' in runs.csv"
 }
 
+# What a killed writer left in a folder we own: *.tmp files are never read, and on a full disk
+# they may be what fills it.
+remove_stale_tmp() {  # DIR
+  local d
+  for d in "$1" "$1/checkpoints" "$1/snapshots"; do
+    [ -d "$d" ] && find "$d" -maxdepth 1 -type f -name '*.tmp' -delete 2>/dev/null
+  done
+  return 0
+}
+
 # The status of a test or preparation folder; a query that fails, or an answer that is not a
 # status, stops the task (exit 5): acting on a wrong status could redo and overwrite finished work.
 read_status() {
@@ -212,6 +222,7 @@ exec 9>"$dir/.run.lock"
 if ! flock -n 9; then echo "run_one: $name is being run by another runner" >&2; exit 75; fi
 
 read_status "$dir"
+remove_stale_tmp "$dir"
 mark_lost "$dir"
 if [ "$redo" -eq 1 ]; then
   echo "[run_one] $name: $status; run again from the beginning (--redo)"
@@ -247,6 +258,7 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
     [ "$got_signal" -eq 1 ] && { echo "[run_one] $name: stopped while waiting for preparation $prep"; exit 3; }
   fi
   read_status "$pdir"
+  remove_stale_tmp "$pdir"
   mark_lost "$pdir"
   pstatus="$status"
   case "$pstatus" in
