@@ -127,8 +127,9 @@ int main(int argc, char** argv) {
       if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
       std::fflush(stdout);
       std::fflush(stderr);
-      // No MPI_Finalize: it shuts HDF5 down, which closes again a file whose close failed and
-      // crashes; the other ranks may also be inside a collective write.
+      // No MPI_Finalize: it shuts HDF5 down, which would close the file whose writes failed (left
+      // open on purpose, h5_parallel.cpp) and crash or hang; the other ranks may still be inside a
+      // collective call.
       if (world.size() == 1) std::_Exit(dem::kExitStorage);
       world.abort(dem::kExitStorage);
     } catch (const std::exception& e) {

@@ -14,6 +14,7 @@ struct ParallelH5Writer::Impl {
   Comm comm;
   std::string path;
   hid_t file = -1;
+  bool failed = false;  ///< a collective write failed (on every rank: they agree before throwing)
 };
 
 namespace {
@@ -45,6 +46,7 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   if (d < 0) note_write_error(errno);
   // a failure on one rank is a failure on all: every rank leaves the collective writes together
   if (m.comm.sum(d < 0 ? 1L : 0L) != 0) {
+    m.failed = true;
     if (d >= 0) H5Dclose(d);
     H5Sclose(fspace);
     throw Error(m.path + ": cannot create dataset '" + name + "'");
@@ -72,7 +74,10 @@ void write_rows_any(ParallelH5Writer::Impl& m, const std::string& name, const st
   H5Sclose(fspace);
   if (rc < 0) note_write_error(errno);
   H5Dclose(d);
-  if (m.comm.sum(rc < 0 ? 1L : 0L) != 0) throw Error(m.path + ": collective write of '" + name + "' failed");
+  if (m.comm.sum(rc < 0 ? 1L : 0L) != 0) {
+    m.failed = true;
+    throw Error(m.path + ": collective write of '" + name + "' failed");
+  }
 }
 
 void attr_any(ParallelH5Writer::Impl& m, const std::string& name, hid_t type, const void* v) {
@@ -82,7 +87,10 @@ void attr_any(ParallelH5Writer::Impl& m, const std::string& name, hid_t type, co
   if (bad) note_write_error(errno);
   if (a >= 0) H5Aclose(a);
   H5Sclose(space);
-  if (m.comm.sum(bad ? 1L : 0L) != 0) throw Error(m.path + ": cannot write attribute '" + name + "'");
+  if (m.comm.sum(bad ? 1L : 0L) != 0) {
+    m.failed = true;
+    throw Error(m.path + ": cannot write attribute '" + name + "'");
+  }
 }
 }  // namespace
 
@@ -100,8 +108,11 @@ ParallelH5Writer::ParallelH5Writer(const Comm& comm, const std::string& path) : 
 }
 
 ParallelH5Writer::~ParallelH5Writer() {
-  // (an exception is on its way: no collective check of the close here)
-  if (impl_ && impl_->file >= 0) H5Fclose(impl_->file);
+  // After a failed write the file is not closed: HDF5's collective close then runs different
+  // collective steps on different ranks (the metadata flush on one, the truncation on the other)
+  // and never returns. The file is partial and is removed; the run ends without MPI_Finalize
+  // (dem_triaxial aborts after such an error), so HDF5 never tries to close it again.
+  if (impl_ && impl_->file >= 0 && !impl_->failed) H5Fclose(impl_->file);
 }
 
 void ParallelH5Writer::write_rows(const std::string& n, const std::vector<double>& l, int c) { write_rows_any(*impl_, n, l, c); }

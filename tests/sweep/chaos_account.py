@@ -1,6 +1,7 @@
 """Where each fault the chaos test injected shows in the sweep (tests/sweep/test_chaos.py): the row
 of the attempt it hit in runs.csv, a message in a run.log or in a runner's log. account(rec, logs)
-returns (True, evidence) when the fault is accounted for, else (False, what is missing)."""
+returns (True, evidence) when the fault is accounted for, else (False, what is missing); `corrupted`
+are the checkpoints the test damaged on purpose."""
 import glob
 import os
 
@@ -29,7 +30,7 @@ def _slurm_out(rec):
     return open(p, errors="replace").read() if os.path.exists(p) else ""
 
 
-def account(rec, logs):
+def account(rec, logs, corrupted=()):
     k = rec["kind"]
     rows = _rows(rec)
     shown = ", ".join(f"{n} attempt {a}: exit {c}" for n, a, c in rows)
@@ -74,9 +75,12 @@ def account(rec, logs):
         if "stopped_at" not in rec:
             return False, "no run stopped on the full device"
         left = rec["left"]
-        before = rec.get("ckpts_before", [])
+        # (a checkpoint the test itself damaged, before or after, is not one the full disk must keep)
+        bad = {os.path.basename(p) for p in corrupted if os.path.dirname(os.path.dirname(p)) == d}
+        before = [c for c in rec.get("ckpts_before", []) if c not in bad]
         kept = not before or bool(left["checkpoints"] and max(left["checkpoints"]) >= max(before))
-        codes = sorted({r["exit_code"] for a, r in chaos_procs.attempt_rows(d).items() if int(a) >= int(rec["dirs"][d])})
+        first = int(rec["dirs"][d] or 0)
+        codes = sorted({r["exit_code"] for a, r in chaos_procs.attempt_rows(d).items() if int(a) >= first})
         ok = not left["tmp"] and kept
         return ok, (f"a log names the folder as full; exit codes since: {codes}; temporaries left: {left['tmp']}; "
                     f"checkpoints before {before}, after {left['checkpoints']}")

@@ -122,7 +122,9 @@ class Faults:
         self.corrupted = set()  # checkpoints damaged so far
 
     def _record(self, kind, what, dirs, **kw):
-        rec = dict(kind=kind, t=time.time(), what=what, dirs={d: chaos_procs.running_attempt(d) for d in dirs}, **kw)
+        """dirs: folders (their running attempt is read now) or {folder: attempt read before the fault}."""
+        att = dirs if isinstance(dirs, dict) else {d: chaos_procs.running_attempt(d) for d in dirs}
+        rec = dict(kind=kind, t=time.time(), what=what, dirs=att, **kw)
         self.records.append(rec)
         print(f"[chaos] {kind}: {what}", flush=True)
         return rec
@@ -144,16 +146,17 @@ class Faults:
         if att is None or not self._kill(pid, signal.SIGKILL):
             return None
         return self._record("kill_rank", f"SIGKILL dem_triaxial pid {pid} ({os.path.relpath(d, self.sweep)}, "
-                            f"attempt {att})", [d])
+                            f"attempt {att})", {d: att})
 
     def kill_mpirun(self, snap):
         mp = [(p, d) for p, d in snap.mpiruns() if d and chaos_procs.running_attempt(d)]
         if not mp:
             return None
         pid, d = self.rng.choice(sorted(mp))
-        if not self._kill(pid, signal.SIGKILL):
+        att = chaos_procs.running_attempt(d)
+        if att is None or not self._kill(pid, signal.SIGKILL):
             return None
-        return self._record("kill_mpirun", f"SIGKILL mpirun pid {pid} ({os.path.relpath(d, self.sweep)})", [d])
+        return self._record("kill_mpirun", f"SIGKILL mpirun pid {pid} ({os.path.relpath(d, self.sweep)})", {d: att})
 
     def _scripts_with_solvers(self, snap, names):
         out = []
@@ -306,9 +309,10 @@ class Faults:
                         if p not in self.corrupted)
         leave = self.rng.choice([0, 32768])  # nothing at all, or room for the small files only
         n0 = full_messages(d, self.logs())
+        att = chaos_procs.running_attempt(d)
         n = fill(d, leave)
         rec = self._record("full_disk", f"the device of {os.path.relpath(d, self.sweep)} filled ({n} bytes, "
-                           f"{leave} left free)", [d], ckpts_before=before, messages_before=n0)
+                           f"{leave} left free)", {d: att}, ckpts_before=before, messages_before=n0)
         self.filled[d] = rec
         return rec
 
@@ -338,11 +342,18 @@ class Faults:
                     continue
                 rec["next_look"] = now + 0.5
                 if full_messages(d, self.logs()) > rec["messages_before"]:
+                    # what the stopped run left, looked at under the folder's lock (no runner
+                    # writing there meanwhile); while a runner holds it, looked at again later
+                    with open(os.path.join(d, ".run.lock"), "a") as fh:
+                        try:
+                            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                        except OSError:
+                            continue
+                        rec["left"] = {"tmp": sorted(os.path.basename(p) for p in
+                                                     glob.glob(os.path.join(d, "**", "*.tmp"), recursive=True)),
+                                       "checkpoints": sorted(os.path.basename(p) for p in
+                                                             glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))}
                     rec["stopped_at"] = now
-                    rec["left"] = {"tmp": sorted(os.path.basename(p) for p in glob.glob(os.path.join(d, "**", "*.tmp"),
-                                                                                          recursive=True)),
-                                   "checkpoints": sorted(os.path.basename(p) for p in
-                                                         glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))}
                     rec["empty_at"] = now + self.rng.uniform(0.3, 1.0)
             elif now >= rec["empty_at"]:
                 os.remove(os.path.join(d, "chaos_filler"))

@@ -297,7 +297,7 @@ def body(a, work, env, cluster):
     counted = [r for r in c.faults.records if r.get("landed", True)]
     tally = {}
     for rec in counted:
-        ok, why = account(rec, logs)
+        ok, why = account(rec, logs, c.faults.corrupted)
         tally.setdefault(rec["kind"], [0, 0])
         tally[rec["kind"]][0] += 1
         tally[rec["kind"]][1] += ok
