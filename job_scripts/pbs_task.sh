@@ -12,6 +12,11 @@
 #   qsub ... job_scripts/pbs_task.sh        (job_scripts/submit_pbs.sh builds the command)
 #   job_scripts/pbs_task.sh --help | --version
 set -u
+# the walltime's signal is caught from the first line on (its default action would end the task)
+child=""
+got_signal=0
+forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
+trap forward USR1 TERM INT
 case "${1:-}" in
   -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
   --version) exec "${DEM_JOB_SCRIPTS:-$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)}/run_one.sh" --version ;;
@@ -23,11 +28,10 @@ cd "$sweep" || exit 2
 if [ -z "${DEM_RANKS:-}" ] && [ -n "${PBS_NODEFILE:-}" ]; then DEM_RANKS="$(wc -l < "$PBS_NODEFILE")"; fi
 export DEM_RANKS="${DEM_RANKS:-1}"
 echo "[pbs_task] job ${PBS_JOBID:-?} on $(hostname): test $idx of $sweep, $DEM_RANKS rank(s), requeue ${DEM_REQUEUE_COUNT:-0}"
-child=""
-forward() { [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
-trap forward USR1 TERM INT
 "$here/run_one.sh" "$sweep" "$idx" &
 child=$!
+# a signal before `child` was set: run_one.sh catches signals from its first line
+if [ "$got_signal" -eq 1 ]; then sleep 0.2; kill -USR1 "$child" 2>/dev/null; fi
 timer=""
 if [ -n "${DEM_WALL_SECONDS:-}" ]; then
   delay=$(( DEM_WALL_SECONDS - ${DEM_SIGNAL_LEAD:-300} ))

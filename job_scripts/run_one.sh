@@ -42,6 +42,12 @@
 # 75 another runner holds the test, 2 bad arguments, else the solver's exit code (128 + N: killed by
 # signal N).
 set -u
+# A halt signal is caught from the first line on: one that comes before the solver runs stops the
+# task before it starts one (exit 3), one that comes while it runs is passed on to it.
+child=""
+got_signal=0
+forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
+trap forward TERM USR1 INT
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(dirname "$here")"
 if [ -n "${DEM_PYTHON:-}" ]; then PY="$DEM_PYTHON"; elif [ -x /usr/bin/python3 ]; then PY=/usr/bin/python3; else PY=python3; fi
@@ -104,10 +110,6 @@ if [ "$(id -u)" -eq 0 ]; then export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_
 job_id="${SLURM_ARRAY_JOB_ID:+${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}}"
 job_id="${job_id:-${SLURM_JOB_ID:-${PBS_JOBID:-local}}}"
 
-child=""
-got_signal=0
-forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
-trap forward TERM USR1 INT
 
 # runs.csv of a folder, rewritten whole under its lock: FILE.tmp, sync, rename (a failed write,
 # e.g. a full disk, leaves the old file).
@@ -179,6 +181,11 @@ run_solver() {
       cmd=(srun -n "$DEM_RANKS" ${DEM_SRUN_ARGS:---mpi=pmix} "${solver[@]}") ;;
   esac
   local rows=() attempt start_utc t0 t1 row
+  if [ "$got_signal" -eq 1 ]; then
+    rc=3; wall=0
+    echo "[run_one] $(basename "$d"): stopped on a signal before starting (exit 3; run again to go on)"
+    return
+  fi
   [ -f "$d/runs.csv" ] && mapfile -t rows < "$d/runs.csv"
   [ "${#rows[@]}" -gt 0 ] || rows=("attempt,start_utc,end_utc,wall_seconds,exit_code,host,ranks,launcher,job_id,action")
   attempt=${#rows[@]}
@@ -196,6 +203,8 @@ run_solver() {
   # would turn a SIGINT into SIGTERM + SIGKILL of the ranks)
   setsid "${cmd[@]}" >> "$d/run.log" 2>&1 < /dev/null &
   child=$!
+  # a signal between the start and `child` being set: passed on once the solver catches signals
+  if [ "$got_signal" -eq 1 ]; then sleep 1; kill -USR1 "$child" 2>/dev/null; fi
   while kill -0 "$child" 2>/dev/null; do wait "$child"; done
   wait "$child"
   rc=$?
@@ -275,7 +284,8 @@ if [ -z "$ckpt" ] && [ -n "$prep" ]; then
       --overwrite --stop-after isotropic
     case "$rc" in
       0) ;;
-      3) echo "[run_one] $name: preparation $prep checkpointed and halted after ${wall} s (run again to resume)"; exit 3 ;;
+      3) [ "$wall" = 0 ] || echo "[run_one] $name: preparation $prep checkpointed and halted after ${wall} s (run again to resume)"
+         exit 3 ;;
       *) if [ "$rc" -eq 74 ] || [ "$rc" -gt 128 ]; then
            echo "[run_one] $name: preparation $prep stopped after ${wall} s: $(exit_meaning "$rc" "$pdir"); last lines of its run.log:" >&2
          else
@@ -307,7 +317,7 @@ run_solver "$dir" "$action" "$DEM_BIN" "$dir/config.toml" --set "output.dir=$dir
 trap - TERM USR1 INT
 case "$rc" in
   0) echo "[run_one] $name: complete after ${wall} s" ;;
-  3) echo "[run_one] $name: checkpointed and halted after ${wall} s (run again to resume)" ;;
+  3) [ "$wall" = 0 ] || echo "[run_one] $name: checkpointed and halted after ${wall} s (run again to resume)" ;;
   *) echo "[run_one] $name: $(exit_meaning "$rc" "$dir") after ${wall} s; last lines of $dir/run.log:" >&2
      tail -n 5 "$dir/run.log" >&2 ;;
 esac

@@ -16,6 +16,11 @@
 #SBATCH --requeue
 #SBATCH --open-mode=append
 set -u
+# the time limit's signal is caught from the first line on (its default action would end the task)
+child=""
+got_signal=0
+forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
+trap forward USR1 TERM INT
 here="${DEM_JOB_SCRIPTS:-$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)}"  # sbatch copies the script: submit sets it
 case "${1:-}" in
   -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -27,12 +32,10 @@ export DEM_RANKS="${DEM_RANKS:-${SLURM_NTASKS:-1}}"
 echo "[slurm_task] job ${SLURM_JOB_ID} (array ${SLURM_ARRAY_JOB_ID:-}_${SLURM_ARRAY_TASK_ID:-}) restart ${SLURM_RESTART_COUNT:-0}" \
      "on $(hostname): test $idx of $sweep, $DEM_RANKS rank(s), $(date -u +%FT%TZ)"
 
-child=""
-got_signal=0
-forward() { got_signal=1; [ -n "$child" ] && kill -USR1 "$child" 2>/dev/null; }
-trap forward USR1 TERM INT
 "$here/run_one.sh" "$sweep" "$idx" &
 child=$!
+# a signal before `child` was set: run_one.sh catches signals from its first line
+if [ "$got_signal" -eq 1 ]; then sleep 0.2; kill -USR1 "$child" 2>/dev/null; fi
 while kill -0 "$child" 2>/dev/null; do wait "$child"; done
 wait "$child"
 rc=$?

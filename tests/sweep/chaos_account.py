@@ -24,9 +24,7 @@ def _log(d):
 
 def _slurm_out(rec):
     """The SLURM output of the task the fault hit (SWEEP/slurm/<job>_<task>.out)."""
-    d = next(iter(rec["dirs"]))
-    sweep = os.path.dirname(os.path.dirname(d)) if "/_prep/" in d else os.path.dirname(d)
-    p = os.path.join(sweep, "slurm", rec["job_task"] + ".out")
+    p = os.path.join(rec["sweep"], "slurm", rec["job_task"] + ".out")
     return open(p, errors="replace").read() if os.path.exists(p) else ""
 
 
@@ -49,11 +47,16 @@ def account(rec, logs, corrupted=()):
             shown += f"; {rec['job_task']}.out: {starts} start(s), {ends} end(s)"
         return ok, shown
     if k == "signal_runner":
+        if not rows and rec.get("job_task"):  # a SLURM task waiting for its preparation
+            out = _slurm_out(rec)
+            ok = any(m in out for m in ("stopped while waiting for preparation", "stopped on a signal before starting",
+                                        "(signal received: 1)"))
+            return ok, f"{rec['job_task']}.out: the task stopped on the signal: {ok}"
         ok = bool(rows) and all(c not in (None, "running") for _, _, c in rows)
         return ok, shown
     if k == "requeue":
         out = _slurm_out(rec)
-        ok = bool(rows) and all(c not in (None, "running") for _, _, c in rows) and "DUE TO JOB REQUEUE" in out
+        ok = all(c not in (None, "running") for _, _, c in rows) and "DUE TO JOB REQUEUE" in out
         return ok, shown + f"; {rec['job_task']}.out: cancelled due to job requeue: {'DUE TO JOB REQUEUE' in out}, " \
                            f"restarts {out.count('[slurm_task] job ') - 1}; scontrol replies {rec.get('replies')}"
     if k == "second_runner":

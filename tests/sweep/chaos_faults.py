@@ -24,6 +24,7 @@ import subprocess
 import time
 
 import chaos_procs
+from chaos_checks import read_status
 
 
 def write_python_wrapper(work):
@@ -124,7 +125,7 @@ class Faults:
     def _record(self, kind, what, dirs, **kw):
         """dirs: folders (their running attempt is read now) or {folder: attempt read before the fault}."""
         att = dirs if isinstance(dirs, dict) else {d: chaos_procs.running_attempt(d) for d in dirs}
-        rec = dict(kind=kind, t=time.time(), what=what, dirs=att, **kw)
+        rec = dict(kind=kind, t=time.time(), what=what, dirs=att, sweep=self.sweep, **kw)
         self.records.append(rec)
         print(f"[chaos] {kind}: {what}", flush=True)
         return rec
@@ -207,14 +208,13 @@ class Faults:
         return self._slurm_task("requeue", snap)
 
     def _running_tasks(self, snap):
-        """[(job_task, folders)] of the running SLURM array tasks with a solver running (in the test's
-        folder or its preparation's): the task's run_one.sh is called with the task's index."""
+        """[(job_task, folders)] of the running SLURM array tasks whose run_one.sh runs (it is called
+        with the task's index); folders: where its solver runs (the test's or its preparation's), []
+        while it waits for a preparation."""
         by_index = {}
         for pid, argv in snap.scripts("run_one.sh"):
             if len(argv) >= 4 and argv[3].isdigit():
-                dirs = [d for d in snap.solver_dirs_under(pid) if chaos_procs.running_attempt(d)]
-                if dirs:
-                    by_index[argv[3]] = dirs
+                by_index[argv[3]] = [d for d in snap.solver_dirs_under(pid) if chaos_procs.running_attempt(d)]
         out = []
         for job in self.jobs:
             r = self.cluster.run(["squeue", "-h", "-j", job, "-t", "R", "-o", "%i"])
@@ -228,14 +228,16 @@ class Faults:
         tasks = self._running_tasks(snap)
         if not tasks:
             return None
-        jt, dirs = self.rng.choice(sorted(tasks))
+        # a task whose solver runs if there is one, else one waiting for its preparation
+        jt, dirs = self.rng.choice(sorted([t for t in tasks if t[1]] or tasks))
         if kind == "requeue":
             cmds = [["scontrol", "requeue", jt], ["scontrol", "requeue", jt]]
             what = f"scontrol requeue {jt}, twice"
         else:
             cmds = [["scancel", "--signal=USR1", "--batch", jt]]
             what = f"scancel --signal=USR1 --batch {jt} (the time limit's signal)"
-        rec = self._record(kind, what + f" ({os.path.relpath(dirs[0], self.sweep)})", dirs, job_task=jt)
+        where = os.path.relpath(dirs[0], self.sweep) if dirs else "waiting for its preparation"
+        rec = self._record(kind, what + f" ({where})", dirs, job_task=jt)
         outs = [self.cluster.run(c) for c in cmds]
         rec["replies"] = [(o.returncode, o.stdout.strip()) for o in outs]
         if outs[0].returncode != 0:
@@ -282,6 +284,9 @@ class Faults:
                 ck = sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
                 if not ck or os.path.relpath(d, self.sweep) in finished or ck[-1] in self.corrupted:
                     continue  # (a damaged checkpoint not yet read counts once)
+                st = read_status(d) or ""  # read again under the lock: it may have finished just now
+                if st == "complete" or st.startswith("stopped after isotropic"):
+                    continue
                 p = ck[-1]
                 self.corrupted.add(p)
                 size = os.path.getsize(p)

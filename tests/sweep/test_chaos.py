@@ -52,7 +52,9 @@ PLAN = {
     "slurm": {"kill_rank": 1, "kill_mpirun": 1, "kill_script": 1, "signal_runner": 2, "requeue": 1,
               "second_runner": 1, "corrupt_ckpt": 1, "full_disk": 1, "status_fail": 1},
 }
-FIRST = ("full_disk", "corrupt_ckpt")  # tried first: they need a folder in a particular state
+# tried first: they need a folder in a particular state (and, under SLURM, a running task)
+FIRST = {"local": ("full_disk", "corrupt_ckpt"),
+         "slurm": ("full_disk", "requeue", "signal_runner", "kill_script", "corrupt_ckpt")}
 
 
 class Campaign:
@@ -140,8 +142,8 @@ class Campaign:
         """One fault on a target that exists now: the kinds needing a folder in a particular state
         first, then the others, most remaining first (ties in random order)."""
         left = self.remaining()
-        rest = sorted(set(left) - set(FIRST), key=lambda k: (-left[k], self.rng.random()))
-        order = [k for k in FIRST if k in left] + rest
+        rest = sorted(set(left) - set(FIRST[self.mode]), key=lambda k: (-left[k], self.rng.random()))
+        order = [k for k in FIRST[self.mode] if k in left] + rest
         snap = chaos_procs.Snapshot(self.sweep)
         placed = sum(self.done.values())
         for k in order:
