@@ -55,10 +55,13 @@ def account(rec, logs, corrupted=()):
         ok = bool(rows) and all(c not in (None, "running") for _, _, c in rows)
         return ok, shown
     if k == "requeue":
+        # the task's output shows slurmstepd cancelling it for the requeue, or (a task still starting
+        # when it landed) the task starting again
         out = _slurm_out(rec)
-        ok = all(c not in (None, "running") for _, _, c in rows) and "DUE TO JOB REQUEUE" in out
+        restarts = out.count("[slurm_task] job ") - 1
+        ok = all(c not in (None, "running") for _, _, c in rows) and ("DUE TO JOB REQUEUE" in out or restarts >= 1)
         return ok, shown + f"; {rec['job_task']}.out: cancelled due to job requeue: {'DUE TO JOB REQUEUE' in out}, " \
-                           f"restarts {out.count('[slurm_task] job ') - 1}; scontrol replies {rec.get('replies')}"
+                           f"restarts {restarts}; scontrol replies {rec.get('replies')}"
     if k == "second_runner":
         text = open(rec["log"], errors="replace").read() if os.path.exists(rec["log"]) else ""
         ok = "[run_local]" in text and rec.get("exit") is not None

@@ -121,13 +121,14 @@ class Faults:
         self.jobs = []  # SLURM array job ids (test_chaos.py appends)
         self.halt_wait = 0.0  # corrupt_ckpt: a halt it asked for is pending until then
         self.corrupted = set()  # checkpoints damaged so far
+        self.t0 = time.time()
 
     def _record(self, kind, what, dirs, **kw):
         """dirs: folders (their running attempt is read now) or {folder: attempt read before the fault}."""
         att = dirs if isinstance(dirs, dict) else {d: chaos_procs.running_attempt(d) for d in dirs}
         rec = dict(kind=kind, t=time.time(), what=what, dirs=att, sweep=self.sweep, **kw)
         self.records.append(rec)
-        print(f"[chaos] {kind}: {what}", flush=True)
+        print(f"[chaos] {time.time() - self.t0:6.1f} s  {kind}: {what}", flush=True)
         return rec
 
     def _kill(self, pid, sig):
@@ -238,11 +239,18 @@ class Faults:
             what = f"scancel --signal=USR1 --batch {jt} (the time limit's signal)"
         where = os.path.relpath(dirs[0], self.sweep) if dirs else "waiting for its preparation"
         rec = self._record(kind, what + f" ({where})", dirs, job_task=jt)
-        outs = [self.cluster.run(c) for c in cmds]
-        rec["replies"] = [(o.returncode, o.stdout.strip()) for o in outs]
-        if outs[0].returncode != 0:
+        replies = []
+        for c in cmds:
+            try:
+                # (scancel retries for seconds on a job that "can not be altered now": given up)
+                o = self.cluster.run(c, timeout=2.0)
+                replies.append((o.returncode, o.stdout.strip()))
+            except subprocess.TimeoutExpired:
+                replies.append((None, "no answer within 2 s"))
+        rec["replies"] = replies
+        if replies[0][0] != 0:
             self.records.pop()
-            print(f"[chaos]   (not delivered: {outs[0].stdout.strip()})")
+            print(f"[chaos]   (not delivered: {replies[0][1]})")
             return None
         return rec
 

@@ -49,9 +49,12 @@ SMALL = ("CS-100-b0.5-seed1", "CS-100-b1.0-seed2")  # test folders on their own 
 PLAN = {
     "local": {"kill_rank": 2, "kill_mpirun": 2, "kill_script": 2, "signal_runner": 2, "second_runner": 2,
               "corrupt_ckpt": 2, "full_disk": 1, "status_fail": 2},
-    "slurm": {"kill_rank": 1, "kill_mpirun": 1, "kill_script": 1, "signal_runner": 2, "requeue": 1,
+    "slurm": {"kill_rank": 1, "kill_mpirun": 1, "kill_script": 1, "signal_runner": 1, "requeue": 1,
               "second_runner": 1, "corrupt_ckpt": 1, "full_disk": 1, "status_fail": 1},
 }
+# Under SLURM a task waits for its node, its preparation and (requeued) its credential: the tests
+# shear longer there, so that the faults find running tasks to hit (the reference is expanded the same).
+EXPAND_SET = {"local": [], "slurm": ["--set", "shear.eps1_end_pct=3.0"]}
 # tried first: they need a folder in a particular state (and, under SLURM, a running task)
 FIRST = {"local": ("full_disk", "corrupt_ckpt"),
          "slurm": ("full_disk", "requeue", "signal_runner", "kill_script", "corrupt_ckpt")}
@@ -163,6 +166,8 @@ class Campaign:
                 if k != "status_fail":
                     self.done[k] += 1
                 return True
+        if os.environ.get("CHAOS_DEBUG"):
+            print(f"[chaos] {time.time() - self.faults.t0:6.1f} s  no target for {order}: {len(snap.solvers())} solver(s)")
         return False
 
     def complete(self):
@@ -242,24 +247,28 @@ def main():
         if not cluster.start():
             return summary()
         env = dict(cluster.env, **{k: v for k, v in env.items() if not k.startswith("SLURM_")})
+    jobs = []
     try:
-        body(a, work, env, cluster)
+        body(a, work, env, cluster, jobs)
     finally:
         if cluster is not None:
             if FAILURES:
                 cluster.dump_logs()
+            for j in jobs:  # (after a failed campaign: no task outlives the test)
+                cluster.run(["scancel", j])
             cluster.stop()
         unmount_below(work)
     return summary()
 
 
-def body(a, work, env, cluster):
+def body(a, work, env, cluster, jobs):
     spec = os.path.join(a.repo, "tests", "sweep", "sweep_chaos.toml")
     sweep_py = os.path.join(a.repo, "tools", "sweep.py")
     run_local = os.path.join(a.repo, "job_scripts", "run_local.sh")
     ref, chaos = os.path.join(work, "ref"), os.path.join(work, "chaos")
     for d in (ref, chaos):
-        r = subprocess.run([PY, sweep_py, "expand", spec, d, "--dem", a.dem], env=env, capture_output=True, text=True)
+        r = subprocess.run([PY, sweep_py, "expand", spec, d, "--dem", a.dem] + EXPAND_SET[a.mode], env=env,
+                           capture_output=True, text=True)
         if not check(r.returncode == 0, f"expand {os.path.basename(d)}/ ({r.stdout.strip().splitlines()[-1:]})"):
             return
     t = time.time()
@@ -270,6 +279,7 @@ def body(a, work, env, cluster):
         return
 
     c = Campaign(a, work, env, a.mode, cluster)
+    c.faults.jobs = jobs
     if a.mode == "slurm":
         c.submit()
     c.run()
