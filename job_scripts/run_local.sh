@@ -46,8 +46,8 @@ done
 for v in "$jobs_n" "$ranks"; do
   [[ "$v" =~ ^[1-9][0-9]*$ ]] || { echo "run_local: -j and -n take a whole number >= 1 (got '$v')" >&2; exit 2; }
 done
-if [ ! -f "$sweep/tests.txt" ] || [ ! -f "$sweep/sweep.json" ]; then
-  echo "run_local: $sweep is not an expanded sweep (no tests.txt and sweep.json: tools/sweep.py expand SWEEP.toml $sweep first); nothing started" >&2
+if [ ! -f "$sweep/tests.txt" ]; then
+  echo "run_local: $sweep is not an expanded sweep (no tests.txt: tools/sweep.py expand SWEEP.toml $sweep first); nothing started" >&2
   exit 2
 fi
 export DEM_RANKS="$ranks"

@@ -71,8 +71,8 @@ redo=0
 if [ $# -eq 3 ] && [ "$3" = --redo ]; then redo=1; set -- "$1" "$2"; fi
 [ $# -eq 2 ] || { echo "usage: $0 SWEEPDIR TEST(name or index) [--redo]   ($0 --help)" >&2; exit 2; }
 sweep="$(cd "$1" 2>/dev/null && pwd)" || { echo "run_one: no sweep folder '$1'" >&2; exit 2; }
-if [ ! -f "$sweep/tests.txt" ] || [ ! -f "$sweep/sweep.json" ]; then
-  echo "run_one: $sweep is not an expanded sweep (no tests.txt and sweep.json: tools/sweep.py expand SWEEP.toml $1 first)" >&2
+if [ ! -f "$sweep/tests.txt" ]; then
+  echo "run_one: $sweep is not an expanded sweep (no tests.txt: tools/sweep.py expand SWEEP.toml $1 first)" >&2
   [ -f "$sweep/config.toml" ] && [ -f "$(dirname "$sweep")/tests.txt" ] &&
     echo "run_one: $sweep looks like a test folder: job_scripts/run_one.sh $(dirname "$sweep") $(basename "$sweep")" >&2
   exit 2

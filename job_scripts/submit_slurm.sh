@@ -44,8 +44,8 @@ while [ $# -gt 0 ]; do
     *) echo "submit_slurm: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
-if [ ! -f "$sweep/tests.txt" ] || [ ! -f "$sweep/sweep.json" ]; then
-  echo "submit_slurm: $sweep is not an expanded sweep (no tests.txt and sweep.json: tools/sweep.py expand SWEEP.toml $sweep first); nothing submitted" >&2
+if [ ! -f "$sweep/tests.txt" ]; then
+  echo "submit_slurm: $sweep is not an expanded sweep (no tests.txt: tools/sweep.py expand SWEEP.toml $sweep first); nothing submitted" >&2
   exit 2
 fi
 n=$(grep -c . "$sweep/tests.txt")

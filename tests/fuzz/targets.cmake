@@ -7,4 +7,4 @@
 #   dem_fuzz_target(calib_dataset RUNS 20000 SOURCES src/calib/dataset.cpp src/config/config.cpp src/config/schema.cpp src/config/key_hints.cpp)
 dem_fuzz_target(config_toml RUNS 4000 SOURCES src/config/config.cpp src/config/schema.cpp src/config/key_hints.cpp)
 dem_fuzz_target(config_set RUNS 4000 SOURCES src/config/config.cpp src/config/schema.cpp src/config/key_hints.cpp)
-dem_fuzz_target(timeseries_bytes RUNS 50000 SOURCES src/io/timeseries.cpp src/io/h5.cpp LIBS hdf5)
+dem_fuzz_target(timeseries_bytes RUNS 50000 SOURCES src/io/timeseries.cpp src/io/h5.cpp src/io/storage.cpp LIBS hdf5)
