@@ -373,6 +373,24 @@ class Faults:
                 print(f"[chaos] full_disk: {os.path.relpath(d, self.sweep)} emptied again", flush=True)
                 del self.filled[d]
 
+    def missed(self):
+        """The full_disk records whose test finished before any run stopped on the full device (it
+        was filled as its last write was done, and no run writes there again): emptied, marked not
+        landed, and returned once."""
+        out = []
+        for d, rec in list(self.filled.items()):
+            if "stopped_at" in rec or read_status(d) != "complete":
+                continue
+            if any(sd == d for _, sd in chaos_procs.Snapshot(self.sweep).solvers()):
+                continue
+            os.remove(os.path.join(d, "chaos_filler"))
+            rec["landed"] = False
+            del self.filled[d]
+            print(f"[chaos] full_disk: {os.path.relpath(d, self.sweep)} finished before a run stopped on it: "
+                  "emptied, not counted", flush=True)
+            out.append(rec)
+        return out
+
     def busy(self):
         """A fault still lasts (a full device, the status flag)."""
         return bool(self.filled) or self.flag_until is not None

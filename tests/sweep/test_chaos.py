@@ -3,8 +3,8 @@
 2 shared preparations) run to completion while faults are injected at random moments, then every
 result compared with an uninterrupted run of the same sweep.
 
-  1. The sweep expanded twice: ref/ and chaos/. ref/ is run by job_scripts/run_local.sh without
-     faults (the reference).
+  1. The sweep expanded twice: ref/ and chaos/, shearing long enough for this machine's speed (see
+     SHEAR_S). ref/ is run by job_scripts/run_local.sh without faults (the reference).
   2. chaos/ is run by the local runner (--mode local: run_local.sh, restarted whenever it ends,
      with -j 1 -n 2 and -j 2 -n 1 in turn) or by the real SLURM of tests/sweep/slurm_cluster.py
      (--mode slurm: submit_slurm.sh, submitted again whenever the array has left the queue with
@@ -29,6 +29,7 @@ Timeouts are safety nets against a hang only; no check depends on timing.
 usage: test_chaos.py --repo REPO --dem BIN --work DIR [--mode local|slurm] [--seed N]
 """
 import argparse
+import csv
 import os
 import random
 import shutil
@@ -52,9 +53,14 @@ PLAN = {
     "slurm": {"kill_rank": 1, "kill_mpirun": 1, "kill_script": 1, "signal_runner": 1, "requeue": 1,
               "second_runner": 1, "corrupt_ckpt": 1, "full_disk": 1, "status_fail": 1},
 }
-# Under SLURM a task waits for its node, its preparation and (requeued) its credential: the tests
-# shear longer there, so that the faults find running tasks to hit (the reference is expanded the same).
-EXPAND_SET = {"local": [], "slurm": ["--set", "shear.eps1_end_pct=3.0"]}
+# How long the tests shear: long enough that a test's shearing lasts SHEAR_S seconds on this
+# machine (its speed measured first), so that the faults find running tests to hit on an idle
+# machine as on a loaded one; at least the sweep file's 1.5 % (under SLURM 3 %: a task also waits
+# for its node, its preparation and, requeued, its credential), at most 10 %. The reference is
+# expanded with the same value. Shearing takes about STEPS_PER_PCT steps per percent of strain.
+SHEAR_S = 2.0
+STEPS_PER_PCT = 4400
+EPS1_RANGE = {"local": (1.5, 10.0), "slurm": (3.0, 10.0)}
 # tried first: they need a folder in a particular state (and, under SLURM, a running task)
 FIRST = {"local": ("full_disk", "corrupt_ckpt"),
          "slurm": ("full_disk", "requeue", "signal_runner", "kill_script", "corrupt_ckpt")}
@@ -176,7 +182,6 @@ class Campaign:
     def run(self):
         t0 = time.time()
         next_fault = t0 + self.rng.uniform(0.5, 1.5)
-        next_look = t0
         restart_at = t0
         while time.time() - t0 < SAFETY_S:
             now = time.time()
@@ -204,11 +209,12 @@ class Campaign:
                     restart_at = now + 3.0
             if self.remaining() and now >= next_fault:
                 next_fault = now + (self.rng.uniform(0.25, 0.8) if self.inject() else 0.1)
-            elif "full_disk" in self.remaining() and now >= next_look:
-                # a full disk needs its folder running with a checkpoint already: looked for every 0.2 s
-                next_look = now + 0.2
+            elif "full_disk" in self.remaining():
+                # a full disk needs its folder running with a checkpoint already: looked for at every tick
                 if self.faults.full_disk(chaos_procs.Snapshot(self.sweep)) is not None:
                     self.done["full_disk"] += 1
+            for rec in self.faults.missed():  # filled as its test was ending: no run wrote there again
+                self.done["full_disk"] -= 1
             if self.complete() and not busy and not self.procs:
                 if not self.faults.busy():
                     break
@@ -261,14 +267,32 @@ def main():
     return summary()
 
 
+def shear_strain(a, work, env):
+    """The shear.eps1_end_pct of the sweep (see SHEAR_S), from the speed of a short run (the
+    rearrangement of a tests/regression/crash_tiny.toml sample, its timing.csv)."""
+    d = os.path.join(work, "speed")
+    subprocess.run([a.dem, os.path.join(a.repo, "tests", "regression", "crash_tiny.toml"), "--set", f"output.dir={d}",
+                    "--stop-after", "rearrange", "--quiet", "--overwrite"], env=env, capture_output=True)
+    try:
+        row = list(csv.DictReader(open(os.path.join(d, "timing.csv"))))[0]
+        sps = float(row["steps"]) / max(float(row["wall_s"]), 1e-3)
+    except (OSError, IndexError, KeyError, ValueError):
+        sps = 0.0
+    lo, hi = EPS1_RANGE[a.mode]
+    eps1 = round(min(hi, max(lo, SHEAR_S * sps / STEPS_PER_PCT)), 1)
+    print(f"this machine: {sps:.0f} steps/s on the tiny sample: the tests shear to {eps1} %")
+    return eps1
+
+
 def body(a, work, env, cluster, jobs):
     spec = os.path.join(a.repo, "tests", "sweep", "sweep_chaos.toml")
     sweep_py = os.path.join(a.repo, "tools", "sweep.py")
     run_local = os.path.join(a.repo, "job_scripts", "run_local.sh")
     ref, chaos = os.path.join(work, "ref"), os.path.join(work, "chaos")
+    eps1 = shear_strain(a, work, env)
     for d in (ref, chaos):
-        r = subprocess.run([PY, sweep_py, "expand", spec, d, "--dem", a.dem] + EXPAND_SET[a.mode], env=env,
-                           capture_output=True, text=True)
+        r = subprocess.run([PY, sweep_py, "expand", spec, d, "--dem", a.dem, "--set", f"shear.eps1_end_pct={eps1}"],
+                           env=env, capture_output=True, text=True)
         if not check(r.returncode == 0, f"expand {os.path.basename(d)}/ ({r.stdout.strip().splitlines()[-1:]})"):
             return
     t = time.time()
@@ -307,6 +331,7 @@ def body(a, work, env, cluster, jobs):
 
     logs = runner_logs(work, chaos)
     counted = [r for r in c.faults.records if r.get("landed", True)]
+    missed = [r for r in c.faults.records if r["kind"] == "full_disk" and not r.get("landed", True)]
     tally = {}
     for rec in counted:
         ok, why = account(rec, logs, c.faults.corrupted)
@@ -319,8 +344,10 @@ def body(a, work, env, cluster, jobs):
     for k in c.plan:
         n, ok = tally.get(k, [0, 0])
         print(f"  {k:<14} {n:>3} injected, {ok:>3} accounted for")
-    if unlanded:
-        print(f"  ({unlanded} status_fail window(s) in which no status query was made: not counted)")
+    if unlanded - len(missed):
+        print(f"  ({unlanded - len(missed)} status_fail window(s) in which no status query was made: not counted)")
+    if missed:
+        print(f"  ({len(missed)} full disk(s) made as their test was finishing, never written again: not counted)")
     check(all(tally.get(k, [0])[0] >= n for k, n in c.plan.items()), "each kind injected its planned number of times")
 
 
