@@ -7,6 +7,8 @@ add_library(dem_test_util STATIC test_util.cpp)
 target_link_libraries(dem_test_util PUBLIC dem_core GTest::gtest)
 add_executable(dem_unit_tests ${DEM_UNIT_TESTS} test_main.cpp)
 target_link_libraries(dem_unit_tests PRIVATE dem_test_util)
+# the closed loop's internal parts (src/calib/loop_*.hpp) are unit-tested too
+target_include_directories(dem_unit_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_definitions(dem_unit_tests PRIVATE DEM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(dem_unit_tests PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
 
@@ -109,6 +111,10 @@ add_test(NAME regression_scorecard_compare
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_compare.py
           --repo ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/regression_scorecard_compare)
 set_tests_properties(regression_scorecard_compare PROPERTIES LABELS "regression")
+# the scorecard's seed scatter and its 'not resolved' comparisons (tools/scorecard_stats.py)
+add_test(NAME scorecard_stats
+  COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_stats.py --repo ${CMAKE_SOURCE_DIR})
+set_tests_properties(scorecard_stats PROPERTIES LABELS "unit")
 add_subdirectory(peer)
 
 # viewer/: ParaView reads and draws a snapshot of a tiny run (issue 27 item 5, docs/viewing.md):

@@ -1,9 +1,11 @@
 #include "dem/calib/diagnosis.hpp"
 
 #include <Eigen/Dense>
+#include <boost/math/distributions/students_t.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "dem/core/error.hpp"
@@ -146,6 +148,23 @@ int seeds_needed(const SeedFloor& f, double U, double target, int k_max) {
   return 0;
 }
 
+PairedGain paired_gain(const std::vector<double>& J_null, const std::vector<double>& J_cand, double confidence) {
+  if (J_null.size() != J_cand.size()) throw InputError("paired_gain: the two models were evaluated at different seeds");
+  PairedGain g;
+  g.n = static_cast<int>(J_null.size());
+  g.confidence = confidence;
+  g.lower = -std::numeric_limits<double>::infinity();
+  if (g.n == 0) return g;
+  for (std::size_t s = 0; s < J_null.size(); ++s) g.mean += (J_null[s] - J_cand[s]) / g.n;
+  if (g.n < 2) return g;
+  double ss = 0;
+  for (std::size_t s = 0; s < J_null.size(); ++s) ss += std::pow(J_null[s] - J_cand[s] - g.mean, 2);
+  g.sd = std::sqrt(ss / (g.n - 1));
+  const boost::math::students_t t(g.n - 1);
+  g.lower = g.mean - boost::math::quantile(t, confidence) * g.sd / std::sqrt(static_cast<double>(g.n));
+  return g;
+}
+
 double penalty(int k, const NoiseModel& noise, const std::string& criterion) {
   return criterion == "bic" ? k * std::log(std::max(noise.n_eff, 1.0)) : 2.0 * k;
 }
@@ -201,6 +220,17 @@ ScreenResult screen_effect(const std::vector<double>& r0, const std::vector<std:
   }
   out.dchi2 = out.gain * noise.n_eff / std::max(1, noise.n);
   out.penalised = out.dchi2 - penalty(k, noise, criterion);
+  out.signal_ssr = se.squaredNorm();
+  out.free_ssr = ss;
+  return out;
+}
+
+Separability separability(const ScreenResult& s, double delta, const NoiseModel& noise, int k, const std::string& criterion) {
+  Separability out;
+  out.share = s.signal_ssr > 0 ? s.free_ssr / s.signal_ssr : 0.0;
+  out.dchi2 = delta * delta * s.free_ssr * noise.n_eff / std::max(1, noise.n);
+  const double pen = penalty(k, noise, criterion);
+  out.verdict = out.dchi2 > pen + kSeparableMargin ? "separable" : (out.dchi2 > pen ? "weakly separable" : "not separable");
   return out;
 }
 
