@@ -8,7 +8,7 @@ result compared with an uninterrupted run of the same sweep.
   2. chaos/ is run by the local runner (--mode local: run_local.sh, restarted whenever it ends,
      with -j 1 -n 2 and -j 2 -n 1 in turn) or by the real SLURM of tests/sweep/slurm_cluster.py
      (--mode slurm: submit_slurm.sh, submitted again whenever the array has left the queue with
-     tests not complete; 1 rank a task, under mpirun). Two of its test folders are small tmpfs
+     tests not complete; 1 rank a task, under mpirun). Three of its test folders are small tmpfs
      mounts (a full disk can be made there). DEM_PYTHON is a wrapper whose status query fails while
      a flag file exists.
   3. Meanwhile, with a seeded random generator (--seed), a fault every 0.25-0.8 s (chaos_faults.py:
@@ -46,7 +46,7 @@ from checks import FAILURES, check, summary  # noqa: E402
 
 PY = "/usr/bin/python3"
 SAFETY_S = 900  # a hang guard only
-SMALL = ("CS-100-b0.5-seed1", "CS-100-b1.0-seed2")  # test folders on their own small tmpfs
+SMALL = ("CS-100-b0.5-seed1", "CS-100-b0.25-seed2", "CS-100-b1.0-seed2")  # test folders on their own small tmpfs
 PLAN = {
     "local": {"kill_rank": 2, "kill_mpirun": 2, "kill_script": 2, "signal_runner": 2, "second_runner": 2,
               "corrupt_ckpt": 2, "full_disk": 1, "status_fail": 2},
@@ -321,6 +321,8 @@ def body(a, work, env, cluster, jobs):
     check(r.returncode == 0 and r.stdout.count("complete, skipped") == len(c.names),
           f"a last run_local.sh pass finds all {len(c.names)} tests complete (exit {r.returncode})")
 
+    for d in c.small:  # (their tmpfs goes when the test ends: a copy to look at afterwards)
+        shutil.copytree(d, os.path.join(work, "small_copies", os.path.basename(d)), dirs_exist_ok=True)
     for n in c.names:
         diff = same_bits(os.path.join(ref, n), os.path.join(chaos, n))
         check(not diff, f"{n}: every /timeseries dataset and timeseries.csv equal the uninterrupted run's bit for bit"
