@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -15,12 +16,18 @@
 #include "dem/core/error.hpp"
 #include "dem/core/version.hpp"
 #include "dem/io/checkpoint.hpp"
+#include "dem/io/folder_lock.hpp"
 #include "dem/parallel/comm.hpp"
 #include "dem/sim/preparation.hpp"
 #include "dem/sim/triaxial_test.hpp"
 
 int main(int argc, char** argv) {
+  // From the first instant: a halt signal (a batch system's time limit, run_one.sh passing one on)
+  // that arrives while the run reads its checkpoint or makes its sample is recorded, and the run
+  // halts with a checkpoint at its first step, instead of the signal ending the process.
+  dem::install_halt_signal_handlers();
   dem::MpiEnv env(argc, argv);
+  dem::install_halt_signal_handlers();
   const dem::Comm world = dem::Comm::world();
   CLI::App app{"True triaxial DEM test of sand-rubber mixtures (rolling-resistance linear contacts, servo walls)"};
   std::string config_path;
@@ -79,8 +86,15 @@ int main(int argc, char** argv) {
       // continue with the config stored in the newest checkpoint of the output folder, if any
       dem::Config probe = cfg;
       for (const auto& s : sets) probe.set_override(s);
-      const std::string ck = dem::latest_checkpoint(probe.get_string("output.dir") + "/checkpoints");
-      if (!ck.empty()) cfg = dem::Config::from_string(dem::read_checkpoint(ck).meta.config_toml, ck + " (config)");
+      // (a newer checkpoint that fails its checks is named and the previous one used)
+      // the folder's owner first: nothing is read there while another solver writes it
+      dem::hold_folder_lock(world, probe.get_string("output.dir"), dem::kFolderLockWaitS, opt.quiet);
+      std::string text;
+      const std::string ck = dem::latest_good_checkpoint(world, probe.get_string("output.dir") + "/checkpoints", &text,
+                                                         &opt.unusable_checkpoints);
+      opt.auto_resolved = true;
+      opt.auto_checkpoint = ck;
+      if (!ck.empty()) cfg = dem::Config::from_string(text, ck + " (config)");
     }
     for (const auto& s : sets) cfg.set_override(s);
     cfg.validate();  // also before printing: --print-config is how the sweep tools check a config
@@ -109,6 +123,15 @@ int main(int argc, char** argv) {
       if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
       std::fflush(stderr);
       return dem::kExitFault;
+    } catch (const dem::StorageError& e) {
+      if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+      std::fflush(stdout);
+      std::fflush(stderr);
+      // No MPI_Finalize: it shuts HDF5 down, which would close the file whose writes failed (left
+      // open on purpose, h5_parallel.cpp) and crash or hang; the other ranks may still be inside a
+      // collective call.
+      if (world.size() == 1) std::_Exit(dem::kExitStorage);
+      world.abort(dem::kExitStorage);
     } catch (const std::exception& e) {
       // During the run an error can be raised on one rank only (rank 0 writes the output files):
       // the others would wait in their next collective forever, so end them all.
@@ -123,6 +146,9 @@ int main(int argc, char** argv) {
   } catch (const dem::InputError& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 2;
+  } catch (const dem::BusyError& e) {
+    if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
+    return dem::kExitBusy;
   } catch (const std::exception& e) {
     if (world.is_master()) std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 1;

@@ -8,7 +8,9 @@
 
 #include "dem/core/error.hpp"
 #include "dem/io/checkpoint.hpp"
+#include "dem/io/folder_lock.hpp"
 #include "dem/io/h5.hpp"
+#include "dem/io/storage.hpp"
 #include "dem/particles/sample_generator.hpp"
 #include "dem/sim/preparation.hpp"
 #include "dem/sim/triaxial_test.hpp"
@@ -51,6 +53,7 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
     : comm_(comm), cfg_(std::move(cfg)), opt_(std::move(opt)) {
   cfg_.validate();
   dir_ = cfg_.get_string("output.dir");
+  lock_output_folder();
   const Psd sand(cfg_.get_table("sample.sand_psd"), "sample.sand_psd");
   d50_ = sand.quantile(0.5);
   rho_sand_ = cfg_.get_real("sample.density_sand");
@@ -58,7 +61,8 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
   cadence_.check_every = 100;
   cadence_.output_every = cfg_.get_int("output.interval_steps");
   std::string path = opt_.restart;
-  if (path == "auto") path = latest_checkpoint(dir_ + "/checkpoints");  // "": nothing to resume
+  if (path == "auto")  // "": nothing to resume
+    path = opt_.auto_resolved ? opt_.auto_checkpoint : latest_checkpoint(dir_ + "/checkpoints");
   if (!path.empty()) {
     setup_restart(path);
   } else if (!opt_.from_sample.empty()) {
@@ -68,17 +72,26 @@ TriaxialTest::TriaxialTest(const Comm& comm, Config cfg, RunOptions opt)
   }
 }
 
-TriaxialTest::~TriaxialTest() = default;
+TriaxialTest::~TriaxialTest() {
+  if (comm_.is_master()) release_folder_lock(dir_);
+}
+
+void TriaxialTest::lock_output_folder() { hold_folder_lock(comm_, dir_, kFolderLockWaitS, opt_.quiet); }
 
 void TriaxialTest::prepare_output_folder() {
   // Refuse to overwrite results unless asked (issue 4 bad input); decided on rank 0. Called once
   // the input is known to be good, so that a run failing on its input leaves the folder as it was.
   std::string err;
   if (comm_.is_master() && holds_results(dir_) && !opt_.overwrite) {
-    if (opt_.restart == "auto")
-      err = "output folder '" + dir_ + "' already holds results but no checkpoint to continue from (" + dir_ +
-            "/checkpoints has none): --restart auto starts it again from scratch only with --overwrite; or choose "
-            "another output.dir";
+    if (opt_.restart == "auto") {
+      std::string why = dir_ + "/checkpoints has none";
+      if (!opt_.unusable_checkpoints.empty()) {
+        why = "its checkpoints cannot be used:";
+        for (const auto& [p, reason] : opt_.unusable_checkpoints) why += " " + p + " (" + reason + ")";
+      }
+      err = "output folder '" + dir_ + "' already holds results but no checkpoint to continue from (" + why +
+            "): --restart auto starts it again from scratch only with --overwrite; or choose another output.dir";
+    }
     else
       err = "output folder '" + dir_ + "' already holds results; pass --overwrite or choose another output.dir (or "
             "--restart auto to continue it)";
@@ -103,6 +116,19 @@ void TriaxialTest::make_output_folders(bool clear) {
       }
       fs::create_directories(dir_ + "/snapshots");
       fs::create_directories(dir_ + "/checkpoints");
+      // what a killed writer left: never read, and it may fill the device
+      remove_temporaries(dir_);
+      for (const auto& [p, reason] : opt_.unusable_checkpoints) {
+        std::error_code ec;
+        if (!fs::exists(p, ec)) continue;
+        fs::rename(p, p + ".corrupt", ec);
+        if (!opt_.quiet || ec) {
+          std::fprintf(stderr, "[dem] the unusable checkpoint %s is %s\n", p.c_str(),
+                       ec ? ("left in place (cannot rename it: " + ec.message() + ")").c_str()
+                          : ("kept as " + p + ".corrupt (never read again)").c_str());
+          std::fflush(stderr);
+        }
+      }
     } catch (const std::exception& e) {
       err = "cannot prepare output folder '" + dir_ + "': " + e.what() +
             "; output.dir must name a folder that can be created and written";
@@ -110,6 +136,7 @@ void TriaxialTest::make_output_folders(bool clear) {
   }
   comm_.bcast_string(err);
   if (!err.empty()) throw InputError(err);
+  lock_output_folder();  // (a folder made just now)
 }
 
 SimSettings TriaxialTest::sim_settings(double dt) const {

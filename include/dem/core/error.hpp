@@ -32,4 +32,20 @@ class FaultError : public NumericalError {
   using NumericalError::NumericalError;
 };
 
+/// The storage under the output folder refused a write: the device is full, a quota or the file
+/// size limit is reached. Not a property of the input: the run stops without marking the test
+/// failed, keeps the files it had under their final names (the last good checkpoint among them) and
+/// can continue once there is room (exit code 74, kExitStorage).
+class StorageError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// The output folder is being written by another solver process (its lock is held): nothing was
+/// read or written there (exit code 75).
+class BusyError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace dem
