@@ -111,10 +111,15 @@ add_test(NAME regression_scorecard_compare
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_compare.py
           --repo ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/regression_scorecard_compare)
 set_tests_properties(regression_scorecard_compare PROPERTIES LABELS "regression")
-# the scorecard's seed scatter and its 'not resolved' comparisons (tools/scorecard_stats.py)
+# the scorecard's seed scatter and its 'not resolved' comparisons (tools/demtools/scorecard_stats.py)
 add_test(NAME scorecard_stats
   COMMAND ${DEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/regression/scorecard_stats.py --repo ${CMAKE_SOURCE_DIR})
 set_tests_properties(scorecard_stats PROPERTIES LABELS "unit")
+# python/: the package tools/demtools (readers of results.h5, timeseries.csv, runs.csv, sweep files;
+# figures_data; report) on small files the tests write, and the tools/ scripts that import it
+add_test(NAME python_demtools
+  COMMAND ${DEM_PYTHON} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -p "test_*.py" -v)
+set_tests_properties(python_demtools PROPERTIES LABELS "unit;python")
 add_subdirectory(peer)
 
 # viewer/: ParaView reads and draws a snapshot of a tiny run (issue 27 item 5, docs/viewing.md):

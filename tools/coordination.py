@@ -11,25 +11,15 @@ contacts with overlap at the end of the isotropic compression) and, for the shea
 series of the b = 0 test of each preparation (SWEEPDIR/<test>/timeseries.csv, column Zm).
 """
 import argparse
-import csv
 import glob
 import os
 import sys
 
 import h5py
 import numpy as np
-from report_io import emit
 
-
-def key_of(cfg, section, key):
-    sec = None
-    for line in cfg.splitlines():
-        s = line.strip()
-        if s.startswith("["):
-            sec = s.strip("[]")
-        elif sec == section and s.split("=")[0].strip() == key:
-            return s.split("=", 1)[1].split("#")[0].strip()
-    return None
+from demtools.readers import SHEAR_STAGE, config, read_preparations, timeseries_csv
+from demtools.report import emit
 
 
 def zm_of(a, b, n, mask):
@@ -56,8 +46,7 @@ def without_rattlers(a, b, n, k_min=4):
 
 def sample_row(path):
     with h5py.File(path, "r") as f:
-        cfg = f.attrs["config"]
-        cfg = cfg.decode() if isinstance(cfg, bytes) else str(cfg)
+        cfg = config(f.attrs)
         ids = f["particles/id"][:]
         st = f["particles/state"][:]  # radius0, mass, inertia, x, v, w
         pairs = f["history/pair_ids"][:]
@@ -73,9 +62,9 @@ def sample_row(path):
     cw = c + np.bincount(np.array([pos[int(i)] for i in walls[:, 0]], dtype=np.int64), minlength=n)
     zr, fr = without_rattlers(a, b, n)
     return {
-        "RC_pct": float(key_of(cfg, "sample", "rubber_content_pct")),
-        "sigma3_kPa": float(key_of(cfg, "isotropic", "sigma0_kPa")),
-        "mu_ss_isotropic": float(key_of(cfg, "isotropic", "mu_ss")),
+        "RC_pct": float(cfg["sample"]["rubber_content_pct"]),
+        "sigma3_kPa": float(cfg["isotropic"]["sigma0_kPa"]),
+        "mu_ss_isotropic": float(cfg["isotropic"]["mu_ss"]),
         "particles": n, "pp_contacts": len(a), "wall_contacts": len(walls),
         "Zm_eq10": zm, "Z_2Nc_over_Nb": z, "N0_frac": n0 / n, "N1_frac": n1 / n,
         "Z_with_walls": float(np.mean(cw)), "Z_without_rattlers": zr, "rattler_frac": fr,
@@ -93,13 +82,14 @@ def shearing_zm(sweep, prep_key, preps):
     p = os.path.join(sweep, pick[0], "timeseries.csv")
     if not os.path.exists(p):
         return {}
-    rows = [r for r in csv.DictReader(open(p)) if float(r["stage"]) == 4]
-    if not rows:  # not sheared yet
+    c = timeseries_csv(p)
+    sh = c["stage"] == SHEAR_STAGE
+    if not sh.any():  # not sheared yet
         return {}
+    eps1, zm = 100 * c["eps1_frac"][sh], c["Zm"][sh]
     out = {"test": pick[0]}
     for e in (0.0, 0.1, 0.5, 1.0, 5.0):
-        r = min(rows, key=lambda r: abs(100 * float(r["eps1_frac"]) - e))
-        out[f"Zm_at_{e:g}"] = float(r["Zm"])
+        out[f"Zm_at_{e:g}"] = float(zm[np.argmin(np.abs(eps1 - e))])
     return out
 
 
@@ -108,10 +98,7 @@ def main(argv):
     ap.add_argument("sweep")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
-    preps = {}
-    pt = os.path.join(a.sweep, "preparations.txt")
-    if os.path.exists(pt):
-        preps = dict(l.split() for l in open(pt) if l.strip())
+    preps = read_preparations(a.sweep)
     rows = []
     for s in sorted(glob.glob(os.path.join(a.sweep, "_prep", "*", "sample.h5"))):
         r = sample_row(s)

@@ -13,25 +13,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from demtools.readers import SHEAR_STAGE, as_str, read_status, timeseries  # noqa: E402
+
 
 def main(argv):
     if len(argv) != 3:
         sys.stderr.write(__doc__)
         return 2
+    c = timeseries(argv[1], stage=SHEAR_STAGE)
+    if not len(c.get("stage", ())):
+        sys.stderr.write(f"{argv[1]}: no shearing rows (status: {read_status(argv[1], None)})\n")
+        return 1
+    e1, ev, eta, b = 100 * c["eps1"], 100 * c["epsv"], c["eta"], c["b_measured"]
     with h5py.File(argv[1], "r") as f:
-        ts = f["timeseries"]
-        stage = ts["stage"][()]
-        sel = stage == 4  # shearing
-        if not sel.any():
-            sys.stderr.write(f"{argv[1]}: no shearing rows (status: {f.attrs.get('status')})\n")
-            return 1
-        e1 = 100 * ts["eps1"][()][sel]
-        ev = 100 * ts["epsv"][()][sel]
-        eta = ts["eta"][()][sel]
-        b = ts["b_measured"][()][sel]
-        cfg = f.attrs["config_non_defaults"]
-        if isinstance(cfg, bytes):
-            cfg = cfg.decode()
+        cfg = as_str(f.attrs["config_non_defaults"])
     fig, ax = plt.subplots(2, 1, figsize=(6, 7), sharex=True)
     ax[0].plot(e1, eta, "k-")
     ax[0].set_ylabel(r"stress ratio $\eta = q/p$ [-]")
@@ -44,7 +39,7 @@ def main(argv):
     fig.text(0.01, 0.005, cfg.replace("\n", "; ")[:180], fontsize=6)
     fig.tight_layout()
     fig.savefig(argv[2], dpi=120)
-    print(f"wrote {argv[2]}: {sel.sum()} rows, peak eta {eta.max():.3f} at eps1 {e1[eta.argmax()]:.2f} %")
+    print(f"wrote {argv[2]}: {len(e1)} rows, peak eta {eta.max():.3f} at eps1 {e1[eta.argmax()]:.2f} %")
     return 0
 
 

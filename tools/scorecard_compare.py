@@ -13,7 +13,7 @@ after "not resolved" do not count).
 import argparse
 import os
 import sys
-from report_io import emit
+from demtools.report import emit
 
 
 def read_summary(path):

@@ -1,34 +1,27 @@
 #!/usr/bin/python3
 """The seed scatter of replicate samples: for every (RC, b) cell that holds two placement seeds or
 more, each quantity per seed, its mean and standard deviation, and per RC the pooled standard
-deviation the scorecard judges differences against (tools/scorecard_stats.py).
+deviation the scorecard judges differences against (tools/demtools/scorecard_stats.py).
 
 usage: /usr/bin/python3 tools/seed_scatter.py SWEEPDIR [MORE_SWEEPDIRS ...] [--sigma3 100] [--out FILE.md]
 
 Reads SWEEPDIR/summary/summary.csv of each sweep (tools/sweep.py summarize).
 """
 import argparse
-import csv
 import math
 import os
 import sys
 
 import numpy as np
 
-from scorecard_stats import pooled_sd
-from report_io import emit
+from demtools.readers import number as fl, summary_rows
+from demtools.report import emit
+from demtools.scorecard_stats import pooled_sd
 
 COLUMNS = [("phi_p_deg", "phi_p [deg]"), ("eps1_peak_pct", "eps1 at peak [%]"), ("softening_pct", "softening [%]"),
            ("porosity_0", "porosity at start"), ("Zm_0", "Zm at start"), ("Zm_end", "Zm at 15 %"),
            ("strong_ratio_end", "strong ratio at 15 %"), ("strong_ratio_rr_min", "rr strong ratio, min"),
            ("fabric_strong_dev_peak", "peak dev. strong fabric"), ("mean_fn_end_N", "<fn> at 15 % [N]")]
-
-
-def fl(v):
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return float("nan")
 
 
 def fmt(v, d=4):
@@ -43,7 +36,7 @@ def main(argv):
     a = ap.parse_args(argv)
     rows = []
     for sw in a.sweep:
-        for r in csv.DictReader(open(os.path.join(sw, "summary", "summary.csv"))):
+        for r in summary_rows(sw):
             if r["status"] == "complete" and fl(r["sigma3_kPa"]) == a.sigma3:
                 rows.append(r)
     cells = {}

@@ -17,20 +17,7 @@ import sys
 
 import numpy as np
 
-
-def read_ts(path):
-    """timeseries.csv by column name. The names carry their unit (eps1_frac, sigma3_Pa;
-    docs/outputs.md); a file written before the unit suffixes has the bare names, read as the same."""
-    with open(path) as f:
-        r = csv.reader(f)
-        head = next(r)
-        rows = [[float(x) for x in row] for row in r if row]
-    a = np.array(rows)
-    c = {h: a[:, i] for i, h in enumerate(head)}
-    for name, bare in (("eps1_frac", "eps1"), ("sigma3_Pa", "sigma3")):
-        if name not in c and bare in c:
-            c[name] = c[bare]
-    return c
+from demtools.readers import SHEAR_STAGE, read_runs, read_toml, text_attr, timeseries_csv
 
 
 def signed_max(x):
@@ -41,29 +28,21 @@ def signed_max(x):
 
 def code_version(d):
     try:
-        import h5py
-        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-            v = f.attrs.get("code_version", b"")
-            return v.decode() if isinstance(v, bytes) else str(v)
+        return text_attr(d, "code_version")
     except Exception:
         return ""
 
 
 def sample_config(d):
     """(sigma0 in Pa, b) from the test's config.toml."""
-    try:
-        import tomllib
-    except ImportError:
-        import tomli as tomllib
-    with open(os.path.join(d, "config.toml"), "rb") as f:
-        c = tomllib.load(f)
+    c = read_toml(os.path.join(d, "config.toml"))
     return 1e3 * float(c["isotropic"]["sigma0_kPa"]), float(c["shear"]["b"])
 
 
 def one(d, after):
-    c = read_ts(os.path.join(d, "timeseries.csv"))
+    c = timeseries_csv(os.path.join(d, "timeseries.csv"))
     s0, b = sample_config(d)
-    sh = c["stage"] == 4
+    sh = c["stage"] == SHEAR_STAGE
     if not sh.any():
         raise ValueError("no shearing rows")
     cs = {k: v[sh] for k, v in c.items()}
@@ -72,7 +51,7 @@ def one(d, after):
     m = e1 >= after
     d3 = cs["sigma3_Pa"] / s0 - 1
     db = cs["b_measured"] - b
-    runs = list(csv.DictReader(open(os.path.join(d, "runs.csv"))))
+    runs = read_runs(d)
     wall = sum(float(r["wall_seconds"]) for r in runs)
     steps = int(c["step"][-1])
     shear_steps = int(cs["step"][-1] - cs["step"][0])

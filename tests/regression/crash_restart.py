@@ -29,6 +29,9 @@ import time
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import read_status, timeseries  # noqa: E402
+
 
 def log(*a):
     print("[crash_restart]", *a, flush=True)
@@ -37,12 +40,6 @@ def log(*a):
 def fail(msg):
     print(f"[crash_restart] FAIL: {msg}", flush=True)
     sys.exit(1)
-
-
-def status(d):
-    with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-        s = f.attrs["status"]
-    return s.decode() if isinstance(s, bytes) else str(s)
 
 
 def final_checkpoints(d):
@@ -80,14 +77,13 @@ def same(a, b):
 
 def compare(ref, got):
     diffs = []
-    with h5py.File(os.path.join(ref, "results.h5"), "r") as fa, h5py.File(os.path.join(got, "results.h5"), "r") as fb:
-        ta, tb = fa["timeseries"], fb["timeseries"]
-        if sorted(ta.keys()) != sorted(tb.keys()):
-            diffs.append("time-series columns differ")
-        for k in ta.keys():
-            if k in tb and not same(ta[k][...], tb[k][...]):
-                diffs.append(f"time series '{k}' differs")
-        n = len(ta["step"])
+    ta, tb = timeseries(ref), timeseries(got)
+    if sorted(ta) != sorted(tb):
+        diffs.append("time-series columns differ")
+    for k in ta:
+        if k in tb and not same(ta[k], tb[k]):
+            diffs.append(f"time series '{k}' differs")
+    n = len(ta["step"])
     sa = sorted(os.path.basename(p) for p in glob.glob(os.path.join(ref, "snapshots", "*.h5")))
     sb = sorted(os.path.basename(p) for p in glob.glob(os.path.join(got, "snapshots", "*.h5")))
     if sa != sb:
@@ -122,12 +118,10 @@ def compare(ref, got):
 def check_left_files(d):
     """Nothing under a final name may be half-written."""
     problems = []
-    s = status(d)  # results.h5 must open
+    s = read_status(d)  # results.h5 must open
     if s.startswith("complete"):
         problems.append("results.h5 of the killed run says 'complete'")
-    with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-        cols = {k: len(f["timeseries"][k]) for k in f["timeseries"].keys() if k not in ("pdf_fn", "pdf_ft")} \
-            if "timeseries" in f else {}
+    cols = {k: len(v) for k, v in timeseries(d).items() if k not in ("pdf_fn", "pdf_ft")}
     if len(set(cols.values())) > 1:
         problems.append(f"results.h5 time-series columns of different lengths: {set(cols.values())}")
     csvp = os.path.join(d, "timeseries.csv")
@@ -176,7 +170,7 @@ def main():
 
     t0 = time.time()
     p = subprocess.run(mpi + ["--set", f"output.dir={ref}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    if p.returncode != 0 or not status(ref).startswith("complete"):
+    if p.returncode != 0 or not read_status(ref).startswith("complete"):
         fail(f"reference run: exit {p.returncode}\n{p.stdout[-3000:]}")
     log(f"reference run at np 2: complete, {len(final_checkpoints(ref))} checkpoints ({time.time() - t0:.1f} s)")
 
@@ -206,7 +200,7 @@ def main():
     # restart from the newest checkpoint at the same rank count
     p = subprocess.run(mpi + ["--restart", "auto", "--set", f"output.dir={crash}"], stdout=subprocess.PIPE,
                        stderr=subprocess.STDOUT, text=True)
-    if p.returncode != 0 or not status(crash).startswith("complete"):
+    if p.returncode != 0 or not read_status(crash).startswith("complete"):
         fail(f"restart: exit {p.returncode}\n{p.stdout[-3000:]}")
     log(f"restart from {newest} at np 2: complete")
     n, diffs = compare(ref, crash)

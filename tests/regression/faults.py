@@ -22,6 +22,9 @@ import sys
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import read_status, text_attr  # noqa: E402
+
 EXIT_FAULT = 4
 BASE = ["--set", "sample.scale=0.15", "--set", "checkpoint.interval_steps=100", "--set", "checkpoint.keep=1000",
         "--set", "checkpoint.interval_minutes=0", "--set", "output.progress_seconds=0", "--quiet"]
@@ -80,9 +83,7 @@ def case(ctx, name, extra, expect, fault_step=None, np_list=(1, 2), resume=True,
                 problems.append(f"np {np_}: message lacks /{s}/")
         if "numerical fault at step" not in msg:
             problems.append(f"np {np_}: message lacks 'numerical fault at step'")
-        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-            status = f.attrs["status"]
-            status = status.decode() if isinstance(status, bytes) else str(status)
+        status = read_status(d)
         if not status.startswith("failed: numerical fault"):
             problems.append(f"np {np_}: results.h5 status is '{status[:80]}'")
         m = re.search(r"numerical fault at step (\d+)", msg)
@@ -184,11 +185,7 @@ def main():
         if rc != 0:
             sys.exit(f"setup: the shear set-up run failed (exit {rc}): {err[-500:]}")
 
-        def stage_of(path):
-            with h5py.File(path, "r") as f:
-                st = f.attrs["stage"]
-            return st.decode() if isinstance(st, bytes) else str(st)
-        in_shear = [c for c in checkpoints(sh) if stage_of(c) == "shear"]
+        in_shear = [c for c in checkpoints(sh) if text_attr(c, "stage") == "shear"]
         if not in_shear:
             sys.exit(f"setup: no checkpoint of {sh} is in the shear stage")
         ck = in_shear[0]

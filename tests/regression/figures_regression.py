@@ -29,6 +29,9 @@ import sys
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import timeseries  # noqa: E402
+
 B_VALUES = (0.0, 0.5, 1.0)
 FAILURES = []
 
@@ -54,12 +57,8 @@ def fl(s):
 
 
 def shear_rows(h5):
-    with h5py.File(h5, "r") as f:
-        ts = f["timeseries"]
-        sel = ts["stage"][()] == 4
-        cols = {k: ts[k][()][sel] for k in ts.keys() if ts[k].ndim == 1}
-        pdf = ts["pdf_fn"][()][sel]
-    return cols, pdf
+    sh = timeseries(h5, stage=4)
+    return {k: v for k, v in sh.items() if v.ndim == 1}, sh["pdf_fn"]
 
 
 def run_tests(a, sweep):

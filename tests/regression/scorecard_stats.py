@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""tools/scorecard_stats.py: the seed scatter of replicate samples and the comparisons that say 'not
+"""tools/demtools/scorecard_stats.py: the seed scatter of replicate samples and the comparisons that say 'not
 resolved' when a difference lies within it (the scorecard's verdicts on a campaign with replicates).
 
 usage: scorecard_stats.py --repo REPO
@@ -13,7 +13,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--repo", required=True)
 a = ap.parse_args()
 sys.path.insert(0, os.path.join(a.repo, "tools"))
-import scorecard_stats as st  # noqa: E402
+from demtools import scorecard_stats as st  # noqa: E402
 
 fails = []
 

@@ -26,10 +26,12 @@ import os
 import shutil
 import subprocess
 import sys
-import tomllib
 
 import h5py
 import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import as_str, config, read_status, text_attr, timeseries  # noqa: E402
 
 # ---------------------------------------------------------------- tolerances (issue 4, docs/physics.md §5)
 ISO_STRESS_TOL = 0.005      # docs/physics.md §5.3: every axis within 0.5 % of sigma0 at the end of isotropic compression
@@ -101,18 +103,11 @@ class Run:
             fail(f"{path} does not exist (did the fixture run?)")
         with h5py.File(path, "r") as f:
             self.attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-            g = f["timeseries"]
-            self.ts = {k: g[k][()] for k in g.keys()}
-        self.cfg = tomllib.loads(self.attrs["config"])
+        self.ts = timeseries(path)
+        self.cfg = config(self.attrs)
 
     def col(self, name):
         return self.ts[name]
-
-
-def status_of(d):
-    with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-        s = f.attrs["status"]
-        return s.decode() if isinstance(s, bytes) else s
 
 
 def last_isotropic_step(run):
@@ -141,7 +136,7 @@ def newest_checkpoint(d):
 
 
 def expect_halted(d, step):
-    s = status_of(d)
+    s = read_status(d)
     if not s.startswith("halted"):
         fail(f"status of {d} is '{s}', expected 'halted ...'")
     ck = newest_checkpoint(d)
@@ -156,10 +151,7 @@ def isotropic_checkpoint(ref):
     """C1: the newest checkpoint of ref written in the isotropic stage."""
     best = None
     for p in sorted(glob.glob(os.path.join(ref.d, "checkpoints", "ckpt_*.h5"))):
-        with h5py.File(p, "r") as f:
-            st = f.attrs["stage"]
-            st = st.decode() if isinstance(st, bytes) else st
-        if st == "isotropic":
+        if text_attr(p, "stage") == "isotropic":
             best = p
     if best is None:
         fail("ref has no checkpoint in the isotropic stage (checkpoint.interval_steps / checkpoint.keep)")
@@ -384,8 +376,7 @@ def compare_checkpoint(diff, pa, pb):
         for k in ("step", "time", "dt", "growth", "stage", "flags", "format", "format_version", "checksum_lo",
                   "checksum_hi"):
             diff.eq(f"{os.path.basename(pa)}: attribute {k}", np.array(a.attrs[k]), np.array(b.attrs[k]))
-        ca, cb = (config_without_dir(x.attrs["config"].decode() if isinstance(x.attrs["config"], bytes)
-                                     else x.attrs["config"]) for x in (a, b))
+        ca, cb = (config_without_dir(as_str(x.attrs["config"])) for x in (a, b))
         if ca != cb:
             diff.errors.append(f"{os.path.basename(pa)}: config differs")
         for k in ("walls", "stage_state", "timeseries_bytes"):
@@ -416,23 +407,22 @@ def compare_runs(da, db):
     diff = Diff()
     with h5py.File(os.path.join(da, "results.h5"), "r") as a, h5py.File(os.path.join(db, "results.h5"), "r") as b:
         for x, d in ((a, da), (b, db)):
-            s = x.attrs["status"]
-            s = s.decode() if isinstance(s, bytes) else s
+            s = as_str(x.attrs["status"])
             if s != "complete":
                 diff.errors.append(f"{d}: status '{s}'")
         for k in ("n_particles", "dt", "stage", "reduced_sample_scale"):
             diff.eq(f"results.h5 attribute {k}", np.array(a.attrs[k]), np.array(b.attrs[k]))
-        ca = config_without_dir(a.attrs["config"].decode() if isinstance(a.attrs["config"], bytes) else a.attrs["config"])
-        cb = config_without_dir(b.attrs["config"].decode() if isinstance(b.attrs["config"], bytes) else b.attrs["config"])
+        ca, cb = (config_without_dir(as_str(x.attrs["config"])) for x in (a, b))
         if ca != cb:
             diff.errors.append("results.h5: the configs differ (besides output.dir)")
-        ka, kb = set(a["timeseries"].keys()), set(b["timeseries"].keys())
-        if ka != kb:
-            diff.errors.append(f"time-series datasets differ: {sorted(ka ^ kb)}")
-        for k in sorted(ka & kb):
-            diff.eq(f"timeseries/{k}", a["timeseries/" + k][()], b["timeseries/" + k][()])
-        nrows = len(a["timeseries/step"])
-        ncols = len(ka)
+    ta, tb = timeseries(da), timeseries(db)
+    ka, kb = set(ta), set(tb)
+    if ka != kb:
+        diff.errors.append(f"time-series datasets differ: {sorted(ka ^ kb)}")
+    for k in sorted(ka & kb):
+        diff.eq(f"timeseries/{k}", ta[k], tb[k])
+    nrows = len(ta["step"])
+    ncols = len(ka)
     if not filecmp.cmp(os.path.join(da, "timeseries.csv"), os.path.join(db, "timeseries.csv"), shallow=False):
         diff.errors.append("timeseries.csv differs")
     sa = sorted(os.path.basename(p) for p in glob.glob(os.path.join(da, "snapshots", "*.h5")))

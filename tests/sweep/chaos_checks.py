@@ -4,10 +4,10 @@ that no fault turns into a 'failed' status, and that every result equals the uni
 reference bit for bit (same_bits)."""
 import hashlib
 import os
+import sys
 
-import h5py
-
-import checks
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools import readers  # noqa: E402
 
 
 def sha256(p):
@@ -19,12 +19,11 @@ def sha256(p):
 
 
 def read_status(d):
+    """The status of d/results.h5 ('' without the attribute), None while it cannot be read."""
     try:
-        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-            s = f.attrs.get("status", "")
+        return readers.read_status(os.path.join(d, "results.h5"), default="")
     except (OSError, KeyError):
         return None  # (renamed over while opening: read again at the next poll)
-    return s.decode() if isinstance(s, bytes) else str(s)
 
 
 class Watch:
@@ -68,7 +67,7 @@ class Watch:
             if finished:
                 self.done[label] = {"files": {f: (os.stat(os.path.join(d, f)).st_ino, sha256(os.path.join(d, f)))
                                               for f in self.files_of(kind)},
-                                    "rows": len(checks.runs(d))}
+                                    "rows": len(readers.read_runs(d))}
 
     def final(self):
         """Violations after a last poll: a finished folder's files changed or a run added to it."""
@@ -81,7 +80,7 @@ class Watch:
                 now = (os.stat(p).st_ino, sha256(p)) if os.path.exists(p) else None
                 if now != (ino, sha):
                     out.append(f"{label}/{f} changed after the folder was finished")
-            rows = checks.runs(d)
+            rows = readers.read_runs(d)
             if len(rows) != rec["rows"]:
                 out.append(f"{label}: {len(rows) - rec['rows']} run(s) started after it was finished "
                            f"({[r['action'] for r in rows[rec['rows']:]]})")
@@ -91,9 +90,7 @@ class Watch:
 def same_bits(d_ref, d):
     """'' when every /timeseries dataset of d/results.h5 and d/timeseries.csv equal d_ref's bit for
     bit, else what differs."""
-    tr, ti = checks.timeseries(d_ref), checks.timeseries(d)
-    diff = sorted(k for k in set(tr) | set(ti) if k not in tr or k not in ti or tr[k].shape != ti[k].shape
-                  or tr[k].dtype != ti[k].dtype or tr[k].tobytes() != ti[k].tobytes())
+    diff = readers.differing(readers.timeseries(d_ref), readers.timeseries(d))
     if diff:
         return f"/timeseries differs: {diff[:6]}"
     with open(os.path.join(d_ref, "timeseries.csv"), "rb") as a, open(os.path.join(d, "timeseries.csv"), "rb") as b:

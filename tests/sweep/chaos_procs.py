@@ -1,8 +1,11 @@
 """The processes of a running sweep as the chaos test sees them (tests/sweep/test_chaos.py): the
 solvers (dem_triaxial, by output folder), their mpirun, the job scripts (run_one.sh, run_local.sh,
 a SLURM batch script) and which of them runs which test, read from /proc."""
-import csv
 import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import read_runs  # noqa: E402
 
 
 def table():
@@ -84,7 +87,7 @@ def running_attempt(d):
     if not os.path.exists(p):
         return None
     try:
-        rows = list(csv.DictReader(open(p)))
+        rows = read_runs(d)
     except OSError:
         return None
     run = [r["attempt"] for r in rows if r.get("exit_code") == "running"]
@@ -93,5 +96,4 @@ def running_attempt(d):
 
 def attempt_rows(d):
     """{attempt: row} of d/runs.csv."""
-    p = os.path.join(d, "runs.csv")
-    return {r["attempt"]: r for r in csv.DictReader(open(p))} if os.path.exists(p) else {}
+    return {r["attempt"]: r for r in read_runs(d)}

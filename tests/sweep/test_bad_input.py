@@ -14,17 +14,14 @@ compared file by file, sha256, before and after).
 
 usage: test_bad_input.py --repo REPO --work DIR
 """
-import argparse
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, summary  # noqa: E402
+from checks import CALLER_VARS, PY, args, check, fresh_dir, summary  # noqa: E402
 
-PY = "/usr/bin/python3"
 
 
 def digest(root):
@@ -62,19 +59,14 @@ def case(what, cmd, env, watch, expect, exists=True):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
+    a = args(dem=False)
+    fresh_dir(a.work)
     env = dict(os.environ)
-    for k in ("SLURM_JOB_ID", "PBS_JOBID", "DEM_RANKS", "DEM_LAUNCH", "DEM_EXTRA_ARGS", "DEM_PYTHON"):
+    for k in CALLER_VARS:
         env.pop(k, None)
     env["DEM_BIN"] = "/bin/false"  # nothing may be started: a solver run would fail loudly
     js = os.path.join(a.repo, "job_scripts")
-    sweep_py = os.path.join(a.repo, "tools", "sweep.py")
-    spec = os.path.join(a.repo, "tests", "sweep", "sweep_tiny.toml")
+    sweep_py, spec = a.sweep_py, a.spec
     sweep = os.path.join(a.work, "sweep")
     r = subprocess.run([PY, sweep_py, "expand", spec, sweep, "--no-validate"], env=env, capture_output=True, text=True)
     if not check(r.returncode == 0, f"expand the tiny sweep (no validation) ({r.stderr.strip()[-200:]})"):

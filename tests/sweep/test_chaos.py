@@ -28,7 +28,6 @@ Timeouts are safety nets against a hang only; no check depends on timing.
 
 usage: test_chaos.py --repo REPO --dem BIN --work DIR [--mode local|slurm] [--seed N]
 """
-import argparse
 import csv
 import os
 import random
@@ -42,9 +41,8 @@ import chaos_procs  # noqa: E402
 from chaos_account import account, runner_logs  # noqa: E402
 from chaos_checks import Watch, same_bits  # noqa: E402
 from chaos_faults import Faults, mount_small, unmount_below, write_python_wrapper  # noqa: E402
-from checks import FAILURES, check, summary  # noqa: E402
+from checks import FAILURES, PY, args, check, job_env, summary  # noqa: E402
 
-PY = "/usr/bin/python3"
 SAFETY_S = 900  # a hang guard only
 SMALL = ("CS-100-b0.5-seed1", "CS-100-b0.25-seed2", "CS-100-b1.0-seed2")  # test folders on their own small tmpfs
 PLAN = {
@@ -226,22 +224,13 @@ class Campaign:
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--work", required=True)
-    ap.add_argument("--mode", choices=["local", "slurm"], default="local")
-    ap.add_argument("--seed", type=int, default=28)
-    a = ap.parse_args()
+    a = args(("--mode", {"choices": ["local", "slurm"], "default": "local"}), ("--seed", {"type": int, "default": 28}))
     work = os.path.abspath(a.work)
     if os.path.exists(work):
         unmount_below(work)
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(os.path.join(work, "logs"))
-    env = dict(os.environ, DEM_BIN=a.dem, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
-    for k in ("SLURM_JOB_ID", "PBS_JOBID", "DEM_RANKS", "DEM_LAUNCH", "DEM_EXTRA_ARGS", "DEM_PYTHON"):
-        env.pop(k, None)
+    env = job_env(a.dem)
     cluster = None
     if a.mode == "slurm":
         from slurm_cluster import Cluster, install_slurm

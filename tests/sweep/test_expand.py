@@ -10,27 +10,20 @@ config key are refused with a non-zero exit. Exit 0 when all pass.
 
 usage: test_expand.py --repo REPO --dem BIN --work DIR
 """
-import argparse
 import csv
 import os
-import shutil
 import subprocess
 import sys
 import tomllib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, summary  # noqa: E402
+from checks import args, check, fresh_dir, summary  # noqa: E402
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    sweep_py = os.path.join(a.repo, "tools", "sweep.py")
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
+    a = args()
+    sweep_py = a.sweep_py
+    fresh_dir(a.work)
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
 
     def expand(spec, out, *extra):

@@ -18,18 +18,17 @@ Every failed check is printed; exit 0 only when all pass.
 
 usage: test_prepare.py --repo REPO --dem BIN --work DIR
 """
-import argparse
 import csv
 import os
 import re
-import shutil
 import subprocess
 import sys
 
 import h5py
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, runs, status, summary, timeseries  # noqa: E402
+from checks import (PY, args, check, differing, fresh_dir, job_env, runs, status, summary, text_attr,  # noqa: E402
+                    timeseries)
 
 
 def wall(d):
@@ -40,8 +39,7 @@ def same_results(d_ref, d, what):
     if not (os.path.exists(os.path.join(d_ref, "results.h5")) and os.path.exists(os.path.join(d, "results.h5"))):
         return check(False, f"{what}: both results.h5 exist")
     tr, ti = timeseries(d_ref), timeseries(d)
-    diff = sorted(k for k in set(tr) | set(ti) if k not in tr or k not in ti or tr[k].shape != ti[k].shape
-                  or tr[k].tobytes() != ti[k].tobytes())
+    diff = differing(tr, ti)
     stages = sorted(set(int(x) for x in tr["stage"]))
     check(not diff and stages == [2, 3, 4], f"{what}: every /timeseries dataset equal to the per-test run bit for bit "
           f"(stages {stages}, {len(tr['step'])} rows)" + (f"; differ: {diff[:8]}" if diff else ""))
@@ -50,22 +48,10 @@ def same_results(d_ref, d, what):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    py = "/usr/bin/python3"
-    sweep_py = os.path.join(a.repo, "tools", "sweep.py")
-    run_one = os.path.join(a.repo, "job_scripts", "run_one.sh")
-    run_local = os.path.join(a.repo, "job_scripts", "run_local.sh")
-    spec = os.path.join(a.repo, "tests", "sweep", "sweep_tiny.toml")
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
-    env = dict(os.environ, DEM_BIN=a.dem, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
-    for k in ("SLURM_JOB_ID", "PBS_JOBID", "DEM_RANKS", "DEM_LAUNCH", "DEM_EXTRA_ARGS", "DEM_PYTHON"):
-        env.pop(k, None)
+    a = args()
+    py, sweep_py, run_one, run_local, spec = PY, a.sweep_py, a.run_one, a.run_local, a.spec
+    fresh_dir(a.work)
+    env = job_env(a.dem)
 
     def sh(cmd, **kw):
         return subprocess.run(cmd, env=kw.pop("env", env), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -108,9 +94,7 @@ def main():
         rr = runs(os.path.join(shared, n))
         check([x["action"] for x in rr] == [f"shear from _prep/{key}"], f"shared/{n}: one run, sheared from the "
               f"preparation ({[x['action'] for x in rr]})")
-        with h5py.File(os.path.join(shared, n, "results.h5"), "r") as f:
-            ps = f.attrs.get("prepared_sample", b"")
-            ps = ps.decode() if isinstance(ps, bytes) else str(ps)
+        ps = text_attr(os.path.join(shared, n), "prepared_sample")
         check(ps == os.path.join(pdir, "sample.h5"), f"shared/{n}: results.h5 names the sample ({ps})")
         same_results(os.path.join(own, n), os.path.join(shared, n), f"shared/{n}")
 

@@ -21,7 +21,6 @@
 
 usage: test_prepare_keys.py --repo REPO --dem BIN --work DIR
 """
-import argparse
 import hashlib
 import os
 import shutil
@@ -34,7 +33,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, status, summary, timeseries  # noqa: E402
+from checks import args, check, differing, fresh_dir, job_env, status, summary, text_attr, timeseries  # noqa: E402
 
 
 def flatten(d, prefix=""):
@@ -55,11 +54,6 @@ CHANGES = {
     "checkpoint.interval_steps": "700", "checkpoint.interval_minutes": "5.0", "checkpoint.keep": "3",
     "decomposition.method": "cartesian", "decomposition.imbalance_threshold": "1.5", "decomposition.check_every": "3",
 }
-
-
-def same_series(ta, tb):
-    return sorted(k for k in set(ta) | set(tb) if k not in ta or k not in tb or ta[k].shape != tb[k].shape
-                  or ta[k].tobytes() != tb[k].tobytes())
 
 
 def sample_state(p):
@@ -83,18 +77,9 @@ def sha(p):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--mpiexec", default="mpiexec")
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1", DEM_BIN=a.dem)
-    for k in ("SLURM_JOB_ID", "PBS_JOBID", "DEM_RANKS", "DEM_LAUNCH", "DEM_EXTRA_ARGS", "DEM_PYTHON"):
-        env.pop(k, None)
+    a = args(("--mpiexec", {"default": "mpiexec"}))
+    fresh_dir(a.work)
+    env = job_env(a.dem)
     tiny = os.path.join(a.repo, "tests", "regression", "figures_tiny.toml")
     base = os.path.join(a.work, "base.toml")
     with open(base, "w") as fh:  # the tiny test, with the isotropic stage's own rolling friction for ss
@@ -141,7 +126,7 @@ def main():
         diff = [k for k in sa if not np.array_equal(np.asarray(sa[k]), np.asarray(sb[k]))]
         check(not diff, f"the two samples are the same bits (particles, walls, histories; {len(sa['id'])} particles, "
               f"{len(sa['pairs'])} contacts)" + (f"; differ: {diff}" if diff else ""))
-        d = same_series(timeseries(pa), timeseries(pb))
+        d = differing(timeseries(pa), timeseries(pb))
         check(not d, "and the same preparation time series bit for bit" + (f" (differ: {d[:6]})" if d else ""))
 
     # 2. --stop-after and --restart auto, --from-sample, against an uninterrupted run
@@ -169,13 +154,13 @@ def main():
           len(timeseries(chain)["step"]) == n_rows, "the same command again has nothing to do")
     r = dem(1, base, "--set", f"output.dir={chain}", "--restart", "auto", "--quiet")
     check(r.returncode == 0 and status(chain) == "complete", f"--restart auto finishes it (exit {r.returncode})")
-    d = same_series(timeseries(ref), timeseries(chain))
+    d = differing(timeseries(ref), timeseries(chain))
     check(not d, "stop after rearrange + after isotropic + restarts == uninterrupted, bit for bit" +
           (f" (differ: {d[:6]})" if d else ""))
     r = dem(2, base, "--set", f"output.dir={frm}", "--from-sample", os.path.join(pa, "sample.h5"), "--quiet")
     check(r.returncode == 0 and status(frm) == "complete", f"--from-sample (2 ranks) of the 1-rank sample "
           f"(exit {r.returncode} {r.stderr.strip()[-200:]})")
-    d = same_series(timeseries(ref), timeseries(frm)) if status(frm) == "complete" else ["(none)"]
+    d = differing(timeseries(ref), timeseries(frm)) if status(frm) == "complete" else ["(none)"]
     check(not d, "--from-sample == uninterrupted, bit for bit, with the preparation rows" +
           (f" (differ: {d[:6]})" if d else ""))
 
@@ -203,9 +188,7 @@ def main():
 
     # 4. --help and --version
     r = dem(1, "--version")
-    with h5py.File(os.path.join(ref, "results.h5"), "r") as f:
-        cv = f.attrs["code_version"]
-        cv = cv.decode() if isinstance(cv, bytes) else str(cv)
+    cv = text_attr(ref, "code_version")
     check(r.returncode == 0 and r.stdout.strip() == f"dem_triaxial {cv}", f"dem_triaxial --version: {r.stdout.strip()}")
     js = os.path.join(a.repo, "job_scripts")
     for s in ("run_local.sh", "run_one.sh", "submit_slurm.sh", "submit_pbs.sh", "slurm_task.sh", "pbs_task.sh"):

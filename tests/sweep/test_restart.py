@@ -21,10 +21,8 @@ Every failed check is printed; exit 0 only when all pass.
 
 usage: test_restart.py --repo REPO --dem BIN --work DIR
 """
-import argparse
 import csv
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -34,7 +32,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, runs, status, summary, timeseries  # noqa: E402
+from checks import PY, args, check, differing, fresh_dir, job_env, runs, status, summary, timeseries  # noqa: E402
 
 SAFETY_S = 600  # only against a hung process; the checks never depend on timing
 
@@ -84,22 +82,10 @@ def interrupted_segment(cmd, env, d, prefix, what):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    py = "/usr/bin/python3"
-    sweep_py = os.path.join(a.repo, "tools", "sweep.py")
-    run_one = os.path.join(a.repo, "job_scripts", "run_one.sh")
-    run_local = os.path.join(a.repo, "job_scripts", "run_local.sh")
-    spec = os.path.join(a.repo, "tests", "sweep", "sweep_tiny.toml")
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
-    env = dict(os.environ, DEM_BIN=a.dem, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
-    for k in ("SLURM_JOB_ID", "PBS_JOBID", "DEM_RANKS", "DEM_LAUNCH", "DEM_EXTRA_ARGS"):
-        env.pop(k, None)
+    a = args()
+    py, sweep_py, run_one, run_local, spec = PY, a.sweep_py, a.run_one, a.run_local, a.spec
+    fresh_dir(a.work)
+    env = job_env(a.dem)
 
     # 1. expand
     ref, intr = os.path.join(a.work, "ref"), os.path.join(a.work, "int")
@@ -138,7 +124,7 @@ def main():
         check(sorted(tr) == sorted(ti), "same time-series columns")
         n_sh = int((tr["stage"] == 4).sum())
         check(n_sh > 5, f"the reference has shearing rows ({n_sh})")
-        diff = [k for k in tr if k in ti and (tr[k].shape != ti[k].shape or tr[k].tobytes() != ti[k].tobytes())]
+        diff = differing(tr, ti)
         check(not diff, "interrupted + resumed == uninterrupted, bit for bit, every /timeseries dataset" +
               (f" (differ: {diff[:8]})" if diff else f" ({len(tr)} datasets, {len(tr['step'])} rows)"))
         same_csv = open(os.path.join(dref, "timeseries.csv")).read() == open(os.path.join(dint, "timeseries.csv")).read()
@@ -169,13 +155,8 @@ def main():
     check([x["test"] for x in rows] == names, f"summary.csv: one row per test in order ({[x['test'] for x in rows]})")
     for x in rows:
         d = os.path.join(ref, x["test"])
-        with h5py.File(os.path.join(d, "results.h5"), "r") as f:
-            sel = f["timeseries/stage"][()] == 4
-            phi = f["timeseries/phi_m_deg"][()][sel]
-            ev = f["timeseries/epsv"][()][sel]
-            e1 = f["timeseries/eps1"][()][sel]
-            zm = f["timeseries/Zm"][()][sel]
-            fn = f["timeseries/mean_fn"][()][sel]
+        sh = timeseries(d, stage=4)
+        phi, ev, e1, zm, fn = sh["phi_m_deg"], sh["epsv"], sh["eps1"], sh["Zm"], sh["mean_fn"]
         k = int(np.argmax(phi))
         wall = sum(float(y["wall_seconds"]) for y in runs(d))
         rel = lambda a_, b_: abs(float(a_) - b_) <= 1e-5 * max(abs(b_), 1e-12)  # noqa: E731 (6 digits in the CSV)

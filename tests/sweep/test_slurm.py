@@ -19,16 +19,13 @@ Timeouts exist only as safety nets against hung daemons; no check depends on tim
 
 usage: test_slurm.py --repo REPO --dem BIN --work DIR
 """
-import argparse
 import os
-import shutil
 import sys
 import time
 
-import h5py
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import FAILURES, check, runs, status, summary  # noqa: E402
+from checks import FAILURES, args, check, fresh_dir, runs, status, summary, timeseries  # noqa: E402
 from slurm_cluster import Cluster, install_slurm  # noqa: E402
 
 SKIP = 77
@@ -46,17 +43,11 @@ def wait_for(pred, what, timeout=SAFETY_S):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repo", required=True)
-    ap.add_argument("--dem", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
+    a = args()
     if not install_slurm():
         print("SKIP: slurm-wlm and munge are not installed and cannot be installed here")
         return SKIP
-    work = os.path.abspath(a.work)
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    work = fresh_dir(os.path.abspath(a.work))
     cl = Cluster(work)
     try:
         if not cl.start():
@@ -105,11 +96,9 @@ def body(a, cl, work):
     for k, (n, d) in enumerate(zip(names, (d0, d1))):
         st = status(d)
         check(st == "complete", f"task {k} ({n}): status '{st}'")
-        p = os.path.join(d, "results.h5")
-        if os.path.exists(p):
-            with h5py.File(p, "r") as f:
-                stage = f["timeseries/stage"][()]
-                eps1 = f["timeseries/eps1"][()]
+        if os.path.exists(os.path.join(d, "results.h5")):
+            ts = timeseries(d)
+            stage, eps1 = ts["stage"], ts["eps1"]
             n_sh = int((stage == 4).sum())
             check(n_sh > 5 and eps1[-1] >= 0.0099, f"task {k}: time series with {n_sh} shearing rows to eps1 = "
                   f"{100 * eps1[-1]:.3f} %")

@@ -5,7 +5,7 @@ import csv
 import datetime
 import os
 
-from sweep_io import read_preparations, read_runs, sweep_tests
+from demtools.readers import read_preparations, read_runs, sweep_tests
 
 COLUMNS = ["test", "kind", "action", "attempt", "start_utc", "end_utc", "wall_seconds", "ranks", "exit_code",
            "host", "launcher", "job_id"]

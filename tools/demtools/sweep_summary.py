@@ -6,12 +6,11 @@ import os
 import re
 import subprocess
 import sys
-import tomllib
 
-from sweep_io import flatten, read_preparations, read_runs, sweep_tests, test_status
+from demtools.readers import (SHEAR_STAGE, as_str, config, flatten, folder_status, read_preparations, read_runs,
+                              sweep_tests, timeseries)
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-SHEAR_STAGE = 4
+TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # tools/, where figures.py is
 
 
 SUMMARY_COLUMNS = [
@@ -67,7 +66,7 @@ def summarize_test(index, name, d):
     import numpy as np
     import h5py
     row = {c: "" for c, _ in SUMMARY_COLUMNS}
-    row.update(index=index, test=name, status=test_status(d))
+    row.update(index=index, test=name, status=folder_status(d))
     runs = read_runs(d)
     wall = sum(float(r["wall_seconds"]) for r in runs if r.get("wall_seconds"))
     row.update(runs=len(runs), wall_seconds=round(wall, 1) if runs else "")
@@ -75,17 +74,12 @@ def summarize_test(index, name, d):
     if not os.path.exists(p):
         return row
     with h5py.File(p, "r") as f:
-        cfg = flatten(tomllib.loads(f.attrs["config"].decode() if isinstance(f.attrs["config"], bytes)
-                                    else str(f.attrs["config"])))
+        cfg = flatten(config(f.attrs))
         row.update(sigma3_kPa=cfg.get("isotropic.sigma0_kPa"), RC_pct=cfg.get("sample.rubber_content_pct"),
                    b=cfg.get("shear.b"), seed=cfg.get("sample.seed"), scale=cfg.get("sample.scale"),
                    n_particles=int(f.attrs.get("n_particles", 0)), n_ranks=int(f.attrs.get("n_ranks", 0)))
-        cv = f.attrs.get("code_version", b"")
-        row["code_version"] = cv.decode() if isinstance(cv, bytes) else str(cv)
-        if "timeseries" not in f:
-            return row
-        ts = {k: np.asarray(f["timeseries"][k][()], dtype=float) for k in f["timeseries"].keys()
-              if f["timeseries"][k].ndim == 1}
+        row["code_version"] = as_str(f.attrs.get("code_version", ""))
+    ts = {k: np.asarray(v, dtype=float) for k, v in timeseries(p, ndim=1).items()}
     if "stage" not in ts or len(ts["stage"]) == 0:
         return row
     st = ts["stage"]
@@ -240,7 +234,7 @@ def cmd_summarize(a):
     rc = 0
     if not a.no_figures:
         figdir = os.path.join(dest, "figures")
-        cmd = [sys.executable, os.path.join(HERE, "figures.py"), out, figdir]
+        cmd = [sys.executable, os.path.join(TOOLS, "figures.py"), out, figdir]
         print("$ " + " ".join(cmd), flush=True)
         rc = subprocess.run(cmd).returncode
         if rc != 0:

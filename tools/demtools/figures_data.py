@@ -2,53 +2,14 @@
 rows of its time series, and the numbers derived from them (peaks, the eq 17 fit of the force PDF)."""
 import math
 import os
-import re
 
 import h5py
 import numpy as np
 
-try:
-    import tomllib  # python >= 3.11 (Debian 12)
-except ImportError:  # pragma: no cover
-    tomllib = None
-
-SHEAR_STAGE = 4  # time-series 'stage' code of shearing (2 rearrangement, 3 isotropic)
+from demtools.readers import SHEAR_STAGE, as_str, config, timeseries
 
 
 # ----------------------------------------------------------------------------- reading
-
-def parse_toml(text):
-    """The config TOML as nested dicts (tomllib; a minimal fallback for `key = value` lines)."""
-    if tomllib is not None:
-        return tomllib.loads(text)
-    out = {}
-    sec = out
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        m = re.match(r"^\[([^\]]+)\]$", line)
-        if m:
-            sec = out
-            for part in m.group(1).split("."):
-                sec = sec.setdefault(part.strip(), {})
-            continue
-        if "=" in line:
-            k, v = (s.strip() for s in line.split("=", 1))
-            try:
-                sec[k] = float(v)
-            except ValueError:
-                sec[k] = v.strip('"')
-    return out
-
-
-def as_str(v):
-    if isinstance(v, bytes):
-        return v.decode()
-    if isinstance(v, np.ndarray):
-        return as_str(v.item())
-    return str(v)
-
 
 class Test:
     """One test output: parameters and its shearing rows."""
@@ -63,33 +24,30 @@ class Test:
         self.pdf_fn = None
         with h5py.File(h5path, "r") as f:
             self.status = as_str(f.attrs.get("status", "unknown"))
-            cfg = parse_toml(as_str(f.attrs.get("config", "")))
-            self.cfg = cfg
-            self.RC = float(cfg.get("sample", {}).get("rubber_content_pct", 0.0))
-            self.b = float(cfg.get("shear", {}).get("b", float("nan")))
-            self.sigma3 = float(cfg.get("isotropic", {}).get("sigma0_kPa", float("nan")))
-            stats = cfg.get("stats", {})
-            self.pdf_max = float(stats.get("pdf_max", 6.0))
-            if "timeseries" not in f:
-                self.notes.append("no time series")
-                self.n_rows = 0
-                return
-            ts = f["timeseries"]
-            if "stage" not in ts:
-                self.notes.append("time series without a stage column")
-                self.n_rows = 0
-                return
-            sel = ts["stage"][()] == SHEAR_STAGE
-            self.n_rows = int(sel.sum())
-            for k in ts.keys():
-                d = ts[k]
-                if d.ndim == 1 and d.shape[0] == sel.shape[0]:
-                    self.cols[k] = np.asarray(d[()], dtype=float)[sel]
-            if "pdf_fn" in ts and ts["pdf_fn"].ndim == 2 and ts["pdf_fn"].shape[0] == sel.shape[0]:
-                self.pdf_fn = np.asarray(ts["pdf_fn"][()], dtype=float)[sel]
-                self.bins = self.pdf_fn.shape[1]
-                self.dx = self.pdf_max / self.bins
-                self.pdf_x = (np.arange(self.bins) + 0.5) * self.dx
+            cfg = config(f.attrs)
+            has_ts = "timeseries" in f
+        self.cfg = cfg
+        self.RC = float(cfg.get("sample", {}).get("rubber_content_pct", 0.0))
+        self.b = float(cfg.get("shear", {}).get("b", float("nan")))
+        self.sigma3 = float(cfg.get("isotropic", {}).get("sigma0_kPa", float("nan")))
+        stats = cfg.get("stats", {})
+        self.pdf_max = float(stats.get("pdf_max", 6.0))
+        if not has_ts:
+            self.notes.append("no time series")
+            self.n_rows = 0
+            return
+        ts = timeseries(h5path, stage=SHEAR_STAGE)
+        if not ts:
+            self.notes.append("time series without a stage column")
+            self.n_rows = 0
+            return
+        self.n_rows = len(ts["stage"])
+        self.cols = {k: np.asarray(v, dtype=float) for k, v in ts.items() if v.ndim == 1}
+        if "pdf_fn" in ts and ts["pdf_fn"].ndim == 2:
+            self.pdf_fn = np.asarray(ts["pdf_fn"], dtype=float)
+            self.bins = self.pdf_fn.shape[1]
+            self.dx = self.pdf_max / self.bins
+            self.pdf_x = (np.arange(self.bins) + 0.5) * self.dx
         # undefined values are stored as 0 (src/stats/micro_stats.cpp); blank them here
         for ty in ("ss", "rs", "rr"):
             c, n = "strong_ratio_" + ty, "Nc_" + ty
@@ -117,19 +75,6 @@ class Test:
 
     def label_rc(self):
         return f"RC = {self.RC:g} %"
-
-
-def find_results(path):
-    if os.path.isfile(path):
-        return [path], os.path.dirname(os.path.abspath(path))
-    if os.path.isfile(os.path.join(path, "results.h5")):
-        return [os.path.join(path, "results.h5")], os.path.dirname(os.path.abspath(path))
-    found = []
-    for dirpath, dirnames, filenames in os.walk(path):
-        dirnames.sort()
-        if "results.h5" in filenames:
-            found.append(os.path.join(dirpath, "results.h5"))
-    return sorted(found), os.path.abspath(path)
 
 
 # ----------------------------------------------------------------------------- derived numbers
