@@ -153,6 +153,19 @@ class Results(Tmp):
         self.assertEqual(readers.differing(a, {"x": a["x"]}), ["y"])
         self.assertEqual(readers.differing({"x": np.zeros(2)}, {"x": np.zeros(3)}), ["x"])
 
+    def test_checkpoints_and_snapshots(self):
+        d = self.path("out")
+        self.assertEqual((readers.checkpoints(d), readers.snapshot_names(d)), ([], []))
+        for sub, names in (("checkpoints", ["ckpt_00002000.h5", "ckpt_00001000.h5", "ckpt_00003000.h5.tmp",
+                                            "other.h5"]),
+                           ("snapshots", ["eps1_5.h5", "eps1_0.h5", "snapshots.xdmf"])):
+            os.makedirs(os.path.join(d, sub))
+            for n in names:
+                open(os.path.join(d, sub, n), "w").close()
+        self.assertEqual(readers.checkpoints(d), [os.path.join(d, "checkpoints", n)
+                                                  for n in ("ckpt_00001000.h5", "ckpt_00002000.h5")])
+        self.assertEqual(readers.snapshot_names(d), ["eps1_0.h5", "eps1_5.h5"])
+
     def test_find_results(self):
         for n in ("b/t2", "a/t1", "t0"):
             write_results(self.path("sw", n), status="complete")

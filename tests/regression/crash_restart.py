@@ -30,7 +30,8 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
-from demtools.readers import read_status, timeseries  # noqa: E402
+from demtools.readers import checkpoints as final_checkpoints  # noqa: E402
+from demtools.readers import read_status, snapshot_names, timeseries  # noqa: E402
 
 
 def log(*a):
@@ -40,10 +41,6 @@ def log(*a):
 def fail(msg):
     print(f"[crash_restart] FAIL: {msg}", flush=True)
     sys.exit(1)
-
-
-def final_checkpoints(d):
-    return sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
 
 
 def rank_pids(parent):
@@ -84,8 +81,7 @@ def compare(ref, got):
         if k in tb and not same(ta[k], tb[k]):
             diffs.append(f"time series '{k}' differs")
     n = len(ta["step"])
-    sa = sorted(os.path.basename(p) for p in glob.glob(os.path.join(ref, "snapshots", "*.h5")))
-    sb = sorted(os.path.basename(p) for p in glob.glob(os.path.join(got, "snapshots", "*.h5")))
+    sa, sb = snapshot_names(ref), snapshot_names(got)
     if sa != sb:
         diffs.append(f"snapshots differ: {sa} vs {sb}")
     for s in sa:

@@ -12,7 +12,6 @@ Injection: `--inject-fault KIND@STEP` (a test hook of the driver) damages the st
 step; the detectors run every faults.check_every = 100 steps, so STEP = 300 is a check step.
 """
 import argparse
-import glob
 import os
 import re
 import shutil
@@ -23,7 +22,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
-from demtools.readers import read_status, text_attr  # noqa: E402
+from demtools.readers import checkpoints, read_status, text_attr  # noqa: E402
 
 EXIT_FAULT = 4
 BASE = ["--set", "sample.scale=0.15", "--set", "checkpoint.interval_steps=100", "--set", "checkpoint.keep=1000",
@@ -55,10 +54,6 @@ def diagnosis(err):
         elif out:
             break
     return "\n".join(out)
-
-
-def checkpoints(d):
-    return sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
 
 
 def ckpt_step(p):

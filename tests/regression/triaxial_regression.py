@@ -21,7 +21,6 @@ Every check prints the numbers it tested. No check depends on wall-clock time.
 """
 import argparse
 import filecmp
-import glob
 import os
 import shutil
 import subprocess
@@ -31,7 +30,8 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
-from demtools.readers import as_str, config, read_status, text_attr, timeseries  # noqa: E402
+from demtools.readers import (as_str, checkpoints, config, read_status, snapshot_names, text_attr,  # noqa: E402
+                              timeseries)
 
 # ---------------------------------------------------------------- tolerances (issue 4, docs/physics.md §5)
 ISO_STRESS_TOL = 0.005      # docs/physics.md §5.3: every axis within 0.5 % of sigma0 at the end of isotropic compression
@@ -129,7 +129,7 @@ def cmd_ref(ctx, a):
 
 
 def newest_checkpoint(d):
-    c = sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
+    c = checkpoints(d)
     if not c:
         fail("no checkpoint in " + d)
     return c[-1]
@@ -150,7 +150,7 @@ def expect_halted(d, step):
 def isotropic_checkpoint(ref):
     """C1: the newest checkpoint of ref written in the isotropic stage."""
     best = None
-    for p in sorted(glob.glob(os.path.join(ref.d, "checkpoints", "ckpt_*.h5"))):
+    for p in checkpoints(ref.d):
         if text_attr(p, "stage") == "isotropic":
             best = p
     if best is None:
@@ -425,8 +425,7 @@ def compare_runs(da, db):
     ncols = len(ka)
     if not filecmp.cmp(os.path.join(da, "timeseries.csv"), os.path.join(db, "timeseries.csv"), shallow=False):
         diff.errors.append("timeseries.csv differs")
-    sa = sorted(os.path.basename(p) for p in glob.glob(os.path.join(da, "snapshots", "*.h5")))
-    sb = sorted(os.path.basename(p) for p in glob.glob(os.path.join(db, "snapshots", "*.h5")))
+    sa, sb = snapshot_names(da), snapshot_names(db)
     if sa != sb or not sa:
         diff.errors.append(f"snapshot files differ: {sa} vs {sb}")
     snap_counts = {}

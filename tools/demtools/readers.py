@@ -4,6 +4,7 @@ results.h5, a timeseries.csv, a runs.csv, and a sweep's test list and shared pre
 h5py is imported where a results.h5 is read, so that the sweep commands that read none (expand,
 runs) work without it."""
 import csv
+import glob
 import os
 import sys
 import tomllib
@@ -93,6 +94,16 @@ def differing(ta, tb):
     same bit for bit: on one side only, or of another shape, dtype or bytes."""
     return sorted(k for k in set(ta) | set(tb) if k not in ta or k not in tb or ta[k].shape != tb[k].shape
                   or ta[k].dtype != tb[k].dtype or ta[k].tobytes() != tb[k].tobytes())
+
+
+def checkpoints(d):
+    """The checkpoint files of the output folder d (checkpoints/ckpt_*.h5), oldest first."""
+    return sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
+
+
+def snapshot_names(d):
+    """The file names of the snapshots of the output folder d (snapshots/*.h5), sorted."""
+    return sorted(os.path.basename(p) for p in glob.glob(os.path.join(d, "snapshots", "*.h5")))
 
 
 def find_results(path):
