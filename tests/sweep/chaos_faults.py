@@ -21,10 +21,14 @@ import glob
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import chaos_procs
 from chaos_checks import read_status
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from demtools.readers import checkpoints  # noqa: E402
 
 
 def write_python_wrapper(work):
@@ -263,7 +267,7 @@ class Faults:
             return rec
         for pid, argv in self.rng.sample(snap.scripts("run_one.sh"), len(snap.scripts("run_one.sh"))):
             dirs = [d for d in snap.solver_dirs_under(pid) if "/_prep/" not in d and
-                    glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5"))]
+                    checkpoints(d)]
             if dirs and self._kill(pid, signal.SIGUSR1):
                 print(f"[chaos] corrupt_ckpt: halting {os.path.relpath(dirs[0], self.sweep)} first (SIGUSR1 to its "
                       f"run_one.sh pid {pid})", flush=True)
@@ -278,7 +282,7 @@ class Faults:
                         glob.glob(os.path.join(self.sweep, "_prep", "*", "checkpoints"))):
             d = os.path.dirname(d)
             label = os.path.relpath(d, self.sweep)
-            if label in finished or d in live or not glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")):
+            if label in finished or d in live or not checkpoints(d):
                 continue
             cands.append(d)
         self.rng.shuffle(cands)
@@ -289,7 +293,7 @@ class Faults:
                     fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the runners' lock: nobody resumes it meanwhile
                 except OSError:
                     continue
-                ck = sorted(glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))
+                ck = checkpoints(d)
                 if not ck or os.path.relpath(d, self.sweep) in finished or ck[-1] in self.corrupted:
                     continue  # (a damaged checkpoint not yet read counts once)
                 st = read_status(d) or ""  # read again under the lock: it may have finished just now
@@ -313,12 +317,12 @@ class Faults:
         live = {d for _, d in snap.solvers()}
         # (a folder with a checkpoint already: the one the full device must not cost)
         c = [d for d in self.small_dirs if d in live and d not in self.filled and chaos_procs.running_attempt(d)
-             and glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5"))]
+             and checkpoints(d)]
         if not c:
             return None
         d = self.rng.choice(sorted(c))
         # the good checkpoints before (one this test damaged itself is not one the full disk may keep)
-        before = sorted(os.path.basename(p) for p in glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5"))
+        before = sorted(os.path.basename(p) for p in checkpoints(d)
                         if p not in self.corrupted)
         leave = self.rng.choice([0, 32768])  # nothing at all, or room for the small files only
         n0 = full_messages(d, self.logs())
@@ -365,7 +369,7 @@ class Faults:
                         rec["left"] = {"tmp": sorted(os.path.basename(p) for p in
                                                      glob.glob(os.path.join(d, "**", "*.tmp"), recursive=True)),
                                        "checkpoints": sorted(os.path.basename(p) for p in
-                                                             glob.glob(os.path.join(d, "checkpoints", "ckpt_*.h5")))}
+                                                             checkpoints(d))}
                     rec["stopped_at"] = now
                     rec["empty_at"] = now + self.rng.uniform(0.3, 1.0)
             elif now >= rec["empty_at"]:

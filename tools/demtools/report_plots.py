@@ -11,7 +11,6 @@ import math
 import os
 import re
 import subprocess
-import sys
 from collections import defaultdict
 
 from demtools.readers import read_csv
