@@ -224,6 +224,26 @@ const std::vector<Key>& keys() {
          c.gate = as_str(v, "diagnosis.gate");
          if (c.gate != "noise" && c.gate != "paired") throw InputError("calibration config: 'diagnosis.gate' must be noise or paired");
        }},
+      {"diagnosis.sizing", "\"fixed\"",
+       "\"fixed\": calibration.seeds as given; \"auto\": before calibrating, the loop runs diagnosis.sizing_seeds samples "
+       "of every calibration test at the start point, measures the scatter of one sample's peak q/sigma3 and end eps_v, "
+       "and sets calibration.seeds to the fewest samples per test whose mean resolves diagnosis.resolve_q_pct and "
+       "diagnosis.resolve_epsv_pct (2 sd; the noise seeds follow them); beyond diagnosis.max_samples or "
+       "run.max_simulations it stops (exit 2) with the budget that would; a verdict without a winner whose floor at the "
+       "calibrated point is above the resolve is 'not resolvable at this budget'",
+       [](CalibConfig& c, const toml::value& v) {
+         c.sizing = as_str(v, "diagnosis.sizing");
+         if (c.sizing != "fixed" && c.sizing != "auto")
+           throw InputError("calibration config: 'diagnosis.sizing' = \"" + c.sizing + "\" (valid: \"fixed\", \"auto\")");
+       }},
+      {"diagnosis.resolve_q_pct", "5.0", "the smallest change of a test's peak q/sigma3 the loop must resolve [% of the peak]",
+       [](CalibConfig& c, const toml::value& v) { c.resolve_q_pct = as_num(v, "diagnosis.resolve_q_pct"); range(c.resolve_q_pct, 0, 100, "diagnosis.resolve_q_pct", true); }},
+      {"diagnosis.resolve_epsv_pct", "0.2", "the smallest change of a test's eps_v at the end of the strain range the loop must resolve [%]",
+       [](CalibConfig& c, const toml::value& v) { c.resolve_v_pct = as_num(v, "diagnosis.resolve_epsv_pct"); range(c.resolve_v_pct, 0, 100, "diagnosis.resolve_epsv_pct", true); }},
+      {"diagnosis.sizing_seeds", "3", "samples per calibration test that measure the seed scatter (diagnosis.sizing = \"auto\")",
+       [](CalibConfig& c, const toml::value& v) { c.sizing_seeds = static_cast<int>(as_int(v, "diagnosis.sizing_seeds")); range(c.sizing_seeds, 2, 64, "diagnosis.sizing_seeds"); }},
+      {"diagnosis.max_samples", "16", "most samples per test diagnosis.sizing = \"auto\" may choose",
+       [](CalibConfig& c, const toml::value& v) { c.max_samples = static_cast<int>(as_int(v, "diagnosis.max_samples")); range(c.max_samples, 1, 1024, "diagnosis.max_samples"); }},
       {"diagnosis.gate_confidence", "0.95", "one-sided confidence of the paired gate's lower bound on the improvement",
        [](CalibConfig& c, const toml::value& v) { c.gate_confidence = as_num(v, "diagnosis.gate_confidence"); range(c.gate_confidence, 0.5, 1, "diagnosis.gate_confidence", true); }},
       {"diagnosis.fd_rel_step", "0.05", "finite-difference step of the base parameters (normalised coordinates)",
@@ -293,6 +313,9 @@ const std::vector<Key>& keys() {
       {"run.ranks_per_sim", "1", "MPI ranks per simulation: MPI_COMM_WORLD is split into size/ranks_per_sim groups, "
                                  "each running one TriaxialTest at a time",
        [](CalibConfig& c, const toml::value& v) { c.ranks_per_sim = static_cast<int>(as_int(v, "run.ranks_per_sim")); range(c.ranks_per_sim, 1, 1e6, "run.ranks_per_sim"); }},
+      {"run.max_simulations", "0", "cap on the simulations of a loop with diagnosis.sizing = \"auto\" (its estimate at the "
+                                   "chosen samples per test; 0 = no cap)",
+       [](CalibConfig& c, const toml::value& v) { c.max_simulations = as_int(v, "run.max_simulations"); range(static_cast<double>(c.max_simulations), 0, 1e12, "run.max_simulations"); }},
       {"run.cache_dir", "\"\"", "simulation cache (results by config hash; rearranged samples): \"\" = $DEM_CALIB_CACHE, "
                                 "else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate",
        [](CalibConfig& c, const toml::value& v) { c.cache_dir = as_str(v, "run.cache_dir"); }},

@@ -52,7 +52,10 @@ int Loop::run() {
   const double t0 = now_s();
   const CalibConfig& c = cc_;
   if (!o_.identify.empty()) return identify();
-  open_output();  // everything has been read and checked by now
+  const bool sizing = c.sizing == "auto";
+  if (sizing) check_budget(indices(true), indices(false));
+  // a loop that sizes itself opens its output once the budget is known to be within its caps
+  if (!sizing) open_output();  // everything has been read and checked by now
   SimRunner run(world_, c.ranks_per_sim, c.resolved_cache_dir(), verbose_);
   log("dataset " + ds_.folder + " (" + std::to_string(ds_.tests.size()) + " tests, fingerprint " + ds_.fingerprint() +
       "); " + std::to_string(run.n_groups()) + " simulation group(s); cache " + run.cache_dir());
@@ -67,6 +70,11 @@ int Loop::run() {
 
   // 1. lab state -> DEM state: each test's preparation friction from the density tables
   map_density(run, R, tkeys, R.m0);
+  // 1b. (diagnosis.sizing = auto) the samples per test that resolve diagnosis.resolve_*
+  if (sizing) {
+    R.sizing = size(run, R.m0, R.cal, R.val);
+    open_output();
+  }
   // 2. the staged calibration of the base model
   R.base = calibrate(run, R.m0, stages_, c.maxeval, c.rho_begin, R.traces);
   // 2b. (mapping.remap) the DEM void-ratio range moves with the calibrated stiffness (softer
@@ -82,7 +90,9 @@ int Loop::run() {
   // 3. diagnosis: screening at the calibrated point, confirmation of the best, the verdict
   R.screen = screen(run, R.base, R.cal);
   R.confirm = confirm(run, R.base, R.screen, R.cal, R.val, tkeys);
-  R.verdict = decide_verdict(R.screen.cands, R.confirm.J_null, std::sqrt(R.screen.noise.noise_ssr()), c);
+  if (R.sizing.done) R.floor = floor_at(R.screen);
+  R.verdict = decide_verdict(R.screen.cands, R.confirm.J_null, std::sqrt(R.screen.noise.noise_ssr()), c,
+                             R.sizing.done ? &R.floor : nullptr);
   log("diagnosis: " + R.verdict.text);
   // 4. the winner added and recalibrated
   R.recal = recalibrate(run, R.winner(), R.confirm.null_model, R.cal, tkeys, R.tables_model);

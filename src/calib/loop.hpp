@@ -80,6 +80,20 @@ class Loop : public Core {
   Resolved joint_stage(const Effect* e, const std::vector<int>& cal) const;
   /// Step 1: the density tables of `tkeys` measured at model `at`, and every test's preparation friction from them.
   void map_density(SimRunner& run, LoopResult& R, const std::set<TableKey>& tkeys, const Model& at);
+  /// Step 1b (diagnosis.sizing = auto): the seed scatter at the start point `m0` and the samples
+  /// per test it asks for; sets calibration.seeds and the noise seeds (loop_size.cpp). Throws
+  /// InputError when the resolve is beyond diagnosis.max_samples or run.max_simulations.
+  Sizing size(SimRunner& run, const Model& m0, const std::vector<int>& cal, const std::vector<int>& val);
+  /// Before anything runs (diagnosis.sizing = auto): InputError when run.max_simulations cannot pay
+  /// for the sizing samples and a loop at the configured calibration.seeds.
+  void check_budget(const std::vector<int>& cal, const std::vector<int>& val) const;
+  /// The resolving power at the calibrated point, from the screening's samples (loop_size.cpp).
+  Sizing floor_at(const Screening& S) const;
+  /// Per-test scatter of one sample over the seeds of `evs` (same tests in each).
+  std::vector<TestScatter> scatter_of(const std::vector<const Eval*>& evs) const;
+  /// The loop's simulations per sample of each test, and those that do not grow with the samples.
+  void estimate_simulations(const std::vector<int>& cal, const std::vector<int>& val, long& per_sample,
+                            long& fixed) const;
   /// Step 3a: the screening of every candidate at the calibrated point `base` (loop_screen.cpp).
   Screening screen(SimRunner& run, const Model& base, const std::vector<int>& cal) const;
   /// Step 3b: the confirming refits of the best screened candidates and the null refit (loop_confirm.cpp).

@@ -35,6 +35,9 @@ Json residual_structure(const std::vector<TestInfo>& tests, const std::vector<in
 
 /// report.json.
 Json report_json(const ReportContext& ctx, const LoopResult& R);
+/// report.json "sizing" (diagnosis.sizing = auto): the budget chosen at the start point and the
+/// resolving power at the calibrated point.
+Json sizing_json(const Sizing& s, const Sizing& floor);
 /// report.md.
 std::string report_markdown(const ReportContext& ctx, const LoopResult& R);
 /// curves.csv (long format; measured values only with run.report_measured) and residuals.csv in `dir`.

@@ -5,6 +5,35 @@
 
 namespace dem::calib::loop {
 
+namespace {
+Json scatter_json(const Sizing& s) {
+  Json j = Json::object();
+  j["seeds_measured"] = s.seeds_measured;
+  j["sd_q_pct"] = s.sd_q_pct;
+  j["sd_epsv_pct"] = s.sd_v_pct;
+  j["samples_per_test"] = s.samples;
+  j["floor_q_pct"] = s.floor_q_pct;
+  j["floor_epsv_pct"] = s.floor_v_pct;
+  j["resolvable"] = s.resolvable;
+  j["why"] = s.why;
+  Json t = Json::array();
+  for (const auto& x : s.tests) t.push_back({{"test_id", x.test_id}, {"sd_q_pct", x.sd_q_pct}, {"sd_epsv_pct", x.sd_v_pct}});
+  j["tests"] = t;
+  return j;
+}
+}  // namespace
+
+Json sizing_json(const Sizing& s, const Sizing& floor) {
+  Json j = Json::object();
+  j["resolve_q_pct"] = s.resolve_q_pct;
+  j["resolve_epsv_pct"] = s.resolve_v_pct;
+  j["start"] = scatter_json(s);
+  j["samples_needed"] = s.samples_needed;
+  j["estimated_simulations"] = s.simulations;
+  j["calibrated"] = scatter_json(floor);
+  return j;
+}
+
 Json report_json(const ReportContext& ctx, const LoopResult& R) {
   const CalibConfig& c = ctx.c;
   const Candidate* w = R.winner();
@@ -208,6 +237,7 @@ Json report_json(const ReportContext& ctx, const LoopResult& R) {
   dg["verdict"] = R.verdict.text;
   dg["structure_base"] = residual_structure(ctx.tests, R.cal, R.screen.base.mean);
   rep["diagnosis"] = dg;
+  if (R.sizing.done) rep["sizing"] = sizing_json(R.sizing, R.floor);
   rep["recalibration"] = R.recal.traces;
   Json rt = Json::object();
   rt["simulations_run"] = R.runtime.n_run;

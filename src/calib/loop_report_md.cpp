@@ -154,6 +154,10 @@ void md_parameters(std::ostream& md, const ReportContext& ctx, const LoopResult&
 void md_diagnosis(std::ostream& md, const ReportContext& ctx, const LoopResult& R) {
   const CalibConfig& c = ctx.c;
   md << "\n## Diagnosis\n\n";
+  if (R.sizing.done)
+    md << "Budget (diagnosis.sizing = auto): at the start point " << R.sizing.why << "; calibration.seeds = 1.."
+       << R.sizing.samples << ", noise seeds " << c.noise_seeds.front() << ".." << c.noise_seeds.back() << " (about "
+       << R.sizing.simulations << " simulations estimated). Resolving power " << R.floor.why << ".\n\n";
   md << "Noise: " << R.screen.noise.n_seeds << " seeds at the calibrated point; noise-only J = " << fixed(std::sqrt(R.screen.noise.noise_ssr()), 4)
      << " (for the mean of " << c.seeds.size() << " seed(s)); " << R.screen.noise.n << " residual points, n_eff = " << fixed(R.screen.noise.n_eff, 1)
      << ". Base J = " << fixed(R.screen.base.J, 4) << ", whitened SSR = " << num(R.screen.ssr_base, 5) << ". Criterion " << c.criterion

@@ -9,6 +9,7 @@
 
 #include "dem/calib/calibrator.hpp"
 #include "dem/calib/diagnosis.hpp"
+#include "dem/calib/sizing.hpp"
 #include "loop_core.hpp"
 
 namespace dem::calib::loop {
@@ -35,6 +36,7 @@ struct Screening {
   ParamSpace sp;               ///< the base parameters
   std::vector<double> ub;      ///< the base point in normalised coordinates
   Eval base;                   ///< the base model on the calibration tests at calibration.seeds
+  Eval noise_eval;             ///< the base model at diagnosis.noise_seeds
   NoiseModel noise;            ///< seed scatter at the base point (calibration.seeds + diagnosis.noise_seeds)
   double ssr_base = 0;         ///< whitened SSR of the base model
   std::vector<Candidate> cands;      ///< registry order
@@ -83,6 +85,8 @@ struct LoopResult {
   std::vector<double> mu_start;                   ///< mapping.remap: each test's mu_prep at the start parameters
   Json traces = Json::array();                    ///< the staged calibration
   Model base;                                     ///< the calibrated base model
+  Sizing sizing;               ///< diagnosis.sizing = auto: the samples per test and why (else not done)
+  Sizing floor;                ///< diagnosis.sizing = auto: the resolving power at the calibrated point
   Screening screen;
   Confirmation confirm;
   Verdict verdict;

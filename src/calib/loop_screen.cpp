@@ -44,6 +44,7 @@ Screening Loop::screen(SimRunner& run, const Model& base, const std::vector<int>
   const std::vector<Eval> noise_ev = evaluate(run, tests_, {base}, cal, c.noise_seeds, "noise");
   const std::vector<Eval> diag = evaluate(run, tests_, batch, cal, c.seeds, "diag");
   S.base = diag[0];
+  S.noise_eval = noise_ev[0];
   const std::vector<double> r0 = stacked(S.base.mean, c);
   std::vector<std::vector<double>> per_seed;
   for (const auto& ps : S.base.per_seed) per_seed.push_back(stacked(ps, c));

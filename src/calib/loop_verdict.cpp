@@ -56,7 +56,15 @@ Verdict paired_verdict(const std::vector<Candidate>& cands, double J_null, doubl
 
 }  // namespace
 
-Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c) {
+Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c,
+                       const Sizing* floor) {
+  Verdict v = gate_verdict(cands, J_null, J_noise, c);
+  // a loop that sized itself does not call "no effect" below what its samples resolve
+  if (v.winner < 0 && floor && !floor->resolvable) v.text = "not resolvable at this budget: " + floor->why + "; " + v.text;
+  return v;
+}
+
+Verdict gate_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c) {
   if (c.gate == "paired") return paired_verdict(cands, J_null, J_noise, c);
   Verdict v;
   v.J_noise = J_noise;

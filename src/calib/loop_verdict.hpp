@@ -23,6 +23,12 @@ namespace dem::calib::loop {
 /// seeds the verdict is "not resolvable at this budget".
 /// Without a winner the sentence also names the candidates these tests cannot separate from the
 /// base parameters (Candidate::sep): "no effect" is then not "none of these effects".
-Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c);
+/// With a resolving power `floor` (diagnosis.sizing = auto: floor_at the calibrated point) that
+/// does not reach diagnosis.resolve, a verdict without a winner is "not resolvable at this budget",
+/// with the samples that would resolve it.
+Verdict decide_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c,
+                       const Sizing* floor = nullptr);
+/// The gate's verdict alone (decide_verdict without the resolving-power rule).
+Verdict gate_verdict(const std::vector<Candidate>& cands, double J_null, double J_noise, const CalibConfig& c);
 
 }  // namespace dem::calib::loop

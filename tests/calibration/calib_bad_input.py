@@ -75,6 +75,9 @@ CONFIG_CASES = [
     ("more ranks per simulation than the job has", '[run]\nranks_per_sim = 4\n', "run",
      ["run.ranks_per_sim = 4 needs 4 MPI ranks", "this job has 1"]),
     ("an unknown gate", '[diagnosis]\ngate = "strict"\n', "check", ["'diagnosis.gate' must be noise or paired"]),
+    ("a simulation cap no budget fits (diagnosis.sizing = auto)", '[diagnosis]\nsizing = "auto"\n[run]\nmax_simulations = 10\n',
+     "run", ["run.max_simulations = 10 cannot pay for the sizing", "no resolve is reachable within it"]),
+    ("an unknown sizing", '[diagnosis]\nsizing = "big"\n', "check", ["'diagnosis.sizing' = \"big\" (valid: \"fixed\", \"auto\")"]),
 ]
 
 # accepted with a note: axial strain stepping back within the 0.1 % jitter tolerance (line 4) and

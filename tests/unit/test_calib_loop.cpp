@@ -177,6 +177,23 @@ TEST(CalibLoopVerdict, WithoutAWinnerEachCandidateThatBeatTheNoiseIsGivenItsReas
   EXPECT_EQ(none.text, "no effect is added: no candidate beats the noise");
 }
 
+TEST(CalibLoopVerdict, ALoopThatSizedItselfDoesNotCallNoEffectBelowItsResolvingPower) {
+  Sizing floor;
+  floor.done = true;
+  floor.resolvable = false;
+  floor.why = "the mean of 1 resolves 7 % and 0.1 %; 2 samples per test would resolve them";
+  const Verdict v = decide_verdict({confirmed("cohesion", -1.0, 0.2)}, 0.30, 0.10, CalibConfig(), &floor);
+  EXPECT_EQ(v.winner, -1);
+  EXPECT_EQ(v.text.rfind("not resolvable at this budget: " + floor.why + "; no effect is added", 0), 0u) << v.text;
+  floor.resolvable = true;
+  EXPECT_EQ(decide_verdict({confirmed("cohesion", -1.0, 0.2)}, 0.30, 0.10, CalibConfig(), &floor).text,
+            "no effect is added: no candidate beats the noise");
+  // a winner stands whatever the floor
+  floor.resolvable = false;
+  const std::vector<Candidate> c = {confirmed("cohesion", 5.0, 0.15)};
+  EXPECT_EQ(decide_verdict(c, 0.30, 0.10, CalibConfig(), &floor).winner, 0);
+}
+
 TEST(CalibLoopStructure, BiasSlopeAndCorrelationAgainstStressAndTheThirdsOfTheGrid) {
   const std::vector<LabTest> labs = {lab("a", 50), lab("b", 100), lab("c", 200)};
   const std::vector<TestInfo> t = infos(labs);

@@ -85,6 +85,13 @@ struct CalibConfig {
   std::string gate = "noise";
   double gate_confidence = 0.95;   ///< one-sided confidence of the paired gate's lower bound
   double fd_rel_step = 0.05;       ///< relative step of the base-parameter finite differences (normalised coords)
+  /// "fixed": calibration.seeds as given; "auto": the loop measures its seed scatter at the start
+  /// point and chooses the samples per test that resolve diagnosis.resolve_* (sizing.hpp).
+  std::string sizing = "fixed";
+  double resolve_q_pct = 5.0;      ///< smallest change of the peak q/sigma3 to resolve [% of it]
+  double resolve_v_pct = 0.2;      ///< smallest change of eps_v at the end of the range to resolve [%]
+  int sizing_seeds = 3;            ///< samples per calibration test that measure the scatter
+  int max_samples = 16;            ///< most samples per test the sizing may choose
   // [synthesize]
   std::string syn_effect;                       ///< effect switched on in the synthetic data
   std::map<std::string, double> syn_values;     ///< its parameter values (default: the registry's probe x 2)
@@ -98,6 +105,7 @@ struct CalibConfig {
   std::map<std::string, double> syn_truth;      ///< base parameters of the "truth" (default: base config)
   // [run]
   int ranks_per_sim = 1;
+  long max_simulations = 0;  ///< cap on the loop's simulations for diagnosis.sizing = auto (0: none)
   std::string cache_dir;     ///< "" = $DEM_CALIB_CACHE, else $XDG_CACHE_HOME/dem_calibrate, else ~/.cache/dem_calibrate
   bool report_measured = true;  ///< measured curves in curves.csv / figures (false: DEM curves only, for unlicensed data)
 
