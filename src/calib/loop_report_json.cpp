@@ -7,31 +7,18 @@ namespace dem::calib::loop {
 
 namespace {
 Json scatter_json(const Sizing& s) {
-  Json j = Json::object();
-  j["seeds_measured"] = s.seeds_measured;
-  j["sd_q_pct"] = s.sd_q_pct;
-  j["sd_epsv_pct"] = s.sd_v_pct;
-  j["samples_per_test"] = s.samples;
-  j["floor_q_pct"] = s.floor_q_pct;
-  j["floor_epsv_pct"] = s.floor_v_pct;
-  j["resolvable"] = s.resolvable;
-  j["why"] = s.why;
   Json t = Json::array();
   for (const auto& x : s.tests) t.push_back({{"test_id", x.test_id}, {"sd_q_pct", x.sd_q_pct}, {"sd_epsv_pct", x.sd_v_pct}});
-  j["tests"] = t;
-  return j;
+  return {{"seeds_measured", s.seeds_measured}, {"sd_q_pct", s.sd_q_pct},       {"sd_epsv_pct", s.sd_v_pct},
+          {"samples_per_test", s.samples},     {"floor_q_pct", s.floor_q_pct}, {"floor_epsv_pct", s.floor_v_pct},
+          {"resolvable", s.resolvable},        {"why", s.why},                 {"tests", t}};
 }
 }  // namespace
 
 Json sizing_json(const Sizing& s, const Sizing& floor) {
-  Json j = Json::object();
-  j["resolve_q_pct"] = s.resolve_q_pct;
-  j["resolve_epsv_pct"] = s.resolve_v_pct;
-  j["start"] = scatter_json(s);
-  j["samples_needed"] = s.samples_needed;
-  j["estimated_simulations"] = s.simulations;
-  j["calibrated"] = scatter_json(floor);
-  return j;
+  return {{"resolve_q_pct", s.resolve_q_pct}, {"resolve_epsv_pct", s.resolve_v_pct}, {"start", scatter_json(s)},
+          {"samples_needed", s.samples_needed}, {"estimated_simulations", s.simulations},
+          {"calibrated", scatter_json(floor)}};
 }
 
 Json report_json(const ReportContext& ctx, const LoopResult& R) {
