@@ -59,6 +59,11 @@ class Watch:
             st = read_status(d)
             if st is None:
                 continue
+            try:
+                if os.stat(os.path.join(d, "results.h5")).st_ino != ino:
+                    continue  # replaced while its status was read: read again at the next poll
+            except OSError:
+                continue
             self.seen_ino[label] = ino
             if st.startswith("failed"):
                 self.failed[label] = st

@@ -2,6 +2,8 @@
 // folders), objective, lab-state -> DEM-state mapping, effect registry, diagnosis, optimiser.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +18,7 @@
 #include "dem/calib/state_map.hpp"
 #include "dem/config/config.hpp"
 #include "dem/contact/contact_law.hpp"
+#include "dem/contact/contact_parts.hpp"
 #include "dem/particles/sample_generator.hpp"
 
 using namespace dem;
@@ -415,6 +418,36 @@ TEST(CalibEffects, EverySpecCandidateIsRegisteredOffByDefault) {
     }
   }
   EXPECT_THROW(find_effect("magic"), InputError);
+}
+
+TEST(CalibEffects, EachContactEffectSwitchesItsOwnSubModelOn) {
+  // the effect's mapping (its config keys) reaches the sub-model it names as its law: off, no
+  // contact type uses it; at the screening probe, some contact type does
+  for (const Effect* e : effect_registry()) {
+    if (e->kind != EffectKind::Contact) {
+      EXPECT_TRUE(e->law.empty()) << e->name;
+      continue;
+    }
+    const auto part = std::find_if(kContactParts.begin(), kContactParts.end(),
+                                   [&](const ContactPart& p) { return p.name == e->law; });
+    ASSERT_NE(part, kContactParts.end()) << e->name << ": law '" << e->law << "' is not a sub-model of the contact law";
+    EffectContext ctx;
+    ctx.has_rubber = true;
+    auto used_in = [&](const std::vector<double>& v) {
+      Config c;
+      c.set("sample.rubber_content_pct", 30.0);
+      e->apply(c, v, ctx);
+      const ContactTable t = ContactTable::from_config(c);
+      return std::any_of(t.type.begin(), t.type.end(), [&](const ContactParams& q) { return part->used(q); });
+    };
+    std::vector<double> off, probe;
+    for (const auto& p : e->params) {
+      off.push_back(p.off);
+      probe.push_back(p.probe);
+    }
+    EXPECT_FALSE(used_in(off)) << e->name;
+    EXPECT_TRUE(used_in(probe)) << e->name << " does not switch on its law '" << e->law << "'";
+  }
 }
 
 TEST(CalibEffects, ParametersMapOntoConfigKeys) {

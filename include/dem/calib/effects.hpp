@@ -63,6 +63,9 @@ class Effect {
   std::string title;   ///< human name
   std::string physics; ///< the law, with its source
   std::vector<EffectParam> params;
+  /// A contact effect: the sub-model of the contact law that is its law (a name of kContactParts,
+  /// include/dem/contact/contact_parts.hpp); "" for boundary and state effects.
+  std::string law;
   /// Whether the effect can act on this data (e.g. stiffening needs rubber, platen friction and
   /// the assembly shear tests). Default: always.
   virtual bool applicable(const EffectContext& c) const;

@@ -9,6 +9,7 @@ class Cohesion final : public Effect {
  public:
   Cohesion() {
     name = "cohesion";
+    law = "cohesion";
     title = "Inter-particle cohesion (pull-off force)";
     physics = "contacts hold in tension down to Fn = -Fc, friction limits on Fn + Fc (docs/physics.md §8; constant Fc); "
               "parameter f = Fc / (sigma_ref d50^2)";

@@ -9,6 +9,7 @@ class Hertz final : public Effect {
  public:
   Hertz() {
     name = "hertz";
+    law = "hertz";
     title = "Hertz-Mindlin (pressure-dependent) contact stiffness";
     physics = "Fn = 4/3 E_eff sqrt(Rbar) g^1.5, kt = 8 G_eff sqrt(Rbar g) (Hertz 1882, Mindlin 1949; docs/physics.md §8); "
               "E_sand/E_rubber matched to the linear kn of contact.ss/rr.E_star at the reference force sigma_ref d^2";

@@ -12,6 +12,7 @@ class Stiffening final : public Effect {
  public:
   Stiffening() {
     name = "stiffening";
+    law = "stiffening";
     title = "Rubber strain-stiffening";
     physics = "contacts with rubber: Fn = kn g (1 + c (g/Rbar)^m) (docs/physics.md §8); parameter s = c (g_ref/Rbar)^m, the "
               "relative stiffness rise at the reference overlap g_ref = sigma_ref d_r^2 / kn_rr";

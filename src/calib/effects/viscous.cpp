@@ -9,6 +9,7 @@ class Viscous final : public Effect {
  public:
   Viscous() {
     name = "viscous";
+    law = "dashpots";
     title = "Rate-dependent (viscous) contact damping";
     physics = "normal and shear dashpots c = 2 beta sqrt(m* k) on every particle-particle contact (Cundall & Strack "
               "1979; docs/physics.md §8), beta the fraction of critical damping";
