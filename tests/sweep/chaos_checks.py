@@ -30,7 +30,7 @@ class Watch:
     """Every test folder and shared preparation of a sweep, polled: the first time a folder holds a
     finished result (a test: status 'complete'; a preparation: 'stopped after isotropic' with its
     sample.h5) its files' inodes and sha256 and its runs.csv row count are recorded; any later
-    change of them is a violation. A 'failed' status seen at any poll is recorded too."""
+    change of them (or of results.h5's inode, mtime or size) is a violation. A 'failed' status seen at any poll is recorded too."""
 
     def __init__(self, sweep, names, preps):
         self.dirs = {n: ("test", os.path.join(sweep, n)) for n in names}
@@ -44,33 +44,41 @@ class Watch:
         return ("results.h5", "timeseries.csv") + (("sample.h5",) if kind == "prep" else ())
 
     def poll(self):
+        # a file is identified by (inode, mtime, size), not by its inode alone: a results.h5 written
+        # by rename can land on the inode number its predecessor freed
+        def ident(path):
+            st = os.stat(path)
+            return (st.st_ino, st.st_mtime_ns, st.st_size)
+
         for label, (kind, d) in self.dirs.items():
+            res = os.path.join(d, "results.h5")
             try:
-                ino = os.stat(os.path.join(d, "results.h5")).st_ino
+                seen = ident(res)
             except OSError:
                 continue
-            if self.seen_ino.get(label) == ino:
+            if self.seen_ino.get(label) == seen:
                 continue
             if label in self.done:
-                self.violations.append(f"{label}: results.h5 replaced after it was finished (inode "
-                                       f"{self.done[label]['files']['results.h5'][0]} -> {ino})")
-                self.seen_ino[label] = ino
+                self.violations.append(f"{label}: results.h5 replaced after it was finished (inode, mtime, size "
+                                       f"{self.done[label]['ident']} -> {seen})")
+                self.seen_ino[label] = seen
                 continue
             st = read_status(d)
             if st is None:
                 continue
             try:
-                if os.stat(os.path.join(d, "results.h5")).st_ino != ino:
+                if ident(res) != seen:
                     continue  # replaced while its status was read: read again at the next poll
             except OSError:
                 continue
-            self.seen_ino[label] = ino
+            self.seen_ino[label] = seen
             if st.startswith("failed"):
                 self.failed[label] = st
             finished = st == "complete" if kind == "test" else (
                 st.startswith("stopped after isotropic") and os.path.exists(os.path.join(d, "sample.h5")))
             if finished:
-                self.done[label] = {"files": {f: (os.stat(os.path.join(d, f)).st_ino, sha256(os.path.join(d, f)))
+                self.done[label] = {"ident": seen,
+                                    "files": {f: (os.stat(os.path.join(d, f)).st_ino, sha256(os.path.join(d, f)))
                                               for f in self.files_of(kind)},
                                     "rows": len(readers.read_runs(d))}
 
