@@ -127,10 +127,13 @@ Sizing Loop::floor_at(const Screening& S) const {
   std::vector<const Eval*> evs = {&S.base};
   if (!S.noise_eval.store.empty()) evs.push_back(&S.noise_eval);
   const int k = static_cast<int>(c.seeds.size());
-  Sizing s = choose_samples(scatter_of(evs), static_cast<int>(c.seeds.size() + c.noise_seeds.size()), c.resolve_q_pct,
-                            c.resolve_v_pct, k, 1 << 20, 0, 0, 0);
-  const int needed = s.samples_needed;
+  Sizing s = pool_scatter(scatter_of(evs), static_cast<int>(c.seeds.size() + c.noise_seeds.size()));
+  s.done = true;
+  s.resolve_q_pct = c.resolve_q_pct;
+  s.resolve_v_pct = c.resolve_v_pct;
+  const int needed = std::max({samples_for(s.sd_q_pct, c.resolve_q_pct), samples_for(s.sd_v_pct, c.resolve_v_pct), k});
   s.samples = k;
+  s.samples_needed = needed;
   s.floor_q_pct = resolve_floor(s.sd_q_pct, k);
   s.floor_v_pct = resolve_floor(s.sd_v_pct, k);
   s.resolvable = s.floor_q_pct <= c.resolve_q_pct && s.floor_v_pct <= c.resolve_v_pct;

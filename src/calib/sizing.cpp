@@ -34,12 +34,8 @@ int samples_for(double sd, double resolve) {
   return static_cast<int>(std::clamp(k, 1.0, 1e6));
 }
 
-Sizing choose_samples(std::vector<TestScatter> tests, int seeds_measured, double resolve_q_pct, double resolve_v_pct,
-                      int k_configured, int k_max, long sims_per_sample, long sims_fixed, long max_simulations) {
+Sizing pool_scatter(std::vector<TestScatter> tests, int seeds_measured) {
   Sizing s;
-  s.done = true;
-  s.resolve_q_pct = resolve_q_pct;
-  s.resolve_v_pct = resolve_v_pct;
   s.seeds_measured = seeds_measured;
   double vq = 0, vv = 0;
   int nq = 0, nv = 0;
@@ -54,6 +50,15 @@ Sizing choose_samples(std::vector<TestScatter> tests, int seeds_measured, double
   s.sd_q_pct = nq ? std::sqrt(vq / nq) : 0.0;
   s.sd_v_pct = nv ? std::sqrt(vv / nv) : 0.0;
   s.tests = std::move(tests);
+  return s;
+}
+
+Sizing choose_samples(std::vector<TestScatter> tests, int seeds_measured, double resolve_q_pct, double resolve_v_pct,
+                      int k_configured, int k_max, long sims_per_sample, long sims_fixed, long max_simulations) {
+  Sizing s = pool_scatter(std::move(tests), seeds_measured);
+  s.done = true;
+  s.resolve_q_pct = resolve_q_pct;
+  s.resolve_v_pct = resolve_v_pct;
   const int kq = samples_for(s.sd_q_pct, resolve_q_pct), kv = samples_for(s.sd_v_pct, resolve_v_pct);
   s.samples_needed = std::max({kq, kv, k_configured});
   auto sims = [&](int K) { return sims_fixed + static_cast<long>(K) * sims_per_sample; };

@@ -35,7 +35,7 @@ class Watch:
     def __init__(self, sweep, names, preps):
         self.dirs = {n: ("test", os.path.join(sweep, n)) for n in names}
         self.dirs.update({f"_prep/{k}": ("prep", os.path.join(sweep, "_prep", k)) for k in sorted(set(preps.values()))})
-        self.seen_ino = {}
+        self.seen = {}
         self.done = {}  # label -> {"files": {name: (ino, sha)}, "rows": n}
         self.violations = []
         self.failed = {}
@@ -56,12 +56,12 @@ class Watch:
                 seen = ident(res)
             except OSError:
                 continue
-            if self.seen_ino.get(label) == seen:
+            if self.seen.get(label) == seen:
                 continue
             if label in self.done:
                 self.violations.append(f"{label}: results.h5 replaced after it was finished (inode, mtime, size "
                                        f"{self.done[label]['ident']} -> {seen})")
-                self.seen_ino[label] = seen
+                self.seen[label] = seen
                 continue
             st = read_status(d)
             if st is None:
@@ -71,7 +71,7 @@ class Watch:
                     continue  # replaced while its status was read: read again at the next poll
             except OSError:
                 continue
-            self.seen_ino[label] = seen
+            self.seen[label] = seen
             if st.startswith("failed"):
                 self.failed[label] = st
             finished = st == "complete" if kind == "test" else (

@@ -46,6 +46,10 @@ struct Sizing {
   std::string why;              ///< the sentence for the report and the log
 };
 
+/// The pooled scatter of one sample over the tests (root mean of the per-test variances; q over
+/// the shear tests only): sets tests, sd_q_pct, sd_v_pct and seeds_measured of a Sizing.
+Sizing pool_scatter(std::vector<TestScatter> tests, int seeds_measured);
+
 /// Pools the per-test scatter and chooses the samples per test. k_configured: the configured
 /// number of calibration seeds (the minimum); k_max: diagnosis.max_samples; sims_per_sample and
 /// sims_fixed: the loop's estimated simulations per sample of each test and those that do not
